@@ -1,0 +1,159 @@
+"""Scene -> particles and every derived parameter a run needs (and ``validate`` prints).
+
+Derived quantities (SI):
+
+* ``d`` particle spacing [m], ``H = support_ratio * d`` support radius [m],
+  ``h = H/2`` smoothing length [m] (the length in the time-step limits);
+* ``delta0`` lattice kernel sum [1/m^3]; masses ``m = rho0 / delta0`` [kg] so that a lattice
+  at rest has exactly its rest density (physics.md §2.3);
+* speed of sound ``c`` [m/s]: given, ``sqrt(k)`` from a given stiffness, or
+  ``speed_factor * expected_max_speed`` with the expected speed
+  ``max(sqrt(2 |g| h_fluid), |initial velocities|)`` (free fall over the fluid's height);
+* the first time step and the limit that sets it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import Lattice, sample_bodies
+from .geometry.sampling import GeometryError
+from .kernels import KERNEL_SETS, KernelSet, lattice_sum
+from .physics.boundary_akinci2012 import akinci_volumes, flat_wall_calibration, sample_walls
+from .scene import SceneError
+from .state import Kind, ParticleState
+
+BYTES_PER_PARTICLE = 140       # the ParticleState fields
+BYTES_PER_NEIGHBOR = 4         # int32 neighbour index
+
+
+@dataclass
+class BodyInfo:
+    name: str
+    material: str
+    kind: str
+    count: int
+    mass: float          # kg per particle
+    rest_density: float  # kg/m^3
+
+
+@dataclass
+class Assembly:
+    state: ParticleState
+    kernels: KernelSet
+    d: float
+    H: float
+    h: float
+    delta0: float
+    c: float | None
+    c_source: str
+    expected_max_speed: float | None
+    nu_max: float
+    wall_calibration: float
+    bodies: list = field(default_factory=list)
+    n_walls: int = 0
+    box_lo: np.ndarray = None
+    box_hi: np.ndarray = None
+    walled: np.ndarray = None
+    grid_lo: np.ndarray = None
+    grid_hi: np.ndarray = None
+
+    def memory_bytes(self) -> int:
+        n = self.state.n
+        moving = n - self.state.n_boundary
+        nbrs = 4.0 / 3.0 * math.pi * (self.H / self.d) ** 3 * 1.3
+        cells = np.prod(np.ceil((self.grid_hi - self.grid_lo) / self.H)) * 8
+        return int(n * BYTES_PER_PARTICLE + moving * nbrs * BYTES_PER_NEIGHBOR + cells)
+
+
+def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float):
+    pr = scene.physics.pressure
+    if pr is None:
+        return None, "no pressure", None
+    if pr.speed_of_sound is not None:
+        return pr.speed_of_sound, "given", pr.expected_max_speed
+    if pr.stiffness is not None:
+        return math.sqrt(pr.stiffness), "sqrt(stiffness)", pr.expected_max_speed
+    v = pr.expected_max_speed
+    src = "expected_max_speed given"
+    if v is None:
+        g = float(np.linalg.norm(scene.simulation.gravity))
+        height = max([t - floor_level for t in fluid_tops] + [0.0])
+        v_fall = math.sqrt(2.0 * g * height)
+        v_init = max([float(np.linalg.norm(b.velocity)) for b in scene.bodies] + [0.0])
+        v = max(v_fall, v_init)
+        src = "free fall sqrt(2 g h_fluid)" if v_fall >= v_init else "initial velocity"
+        if v <= 0.0:
+            raise SceneError("", "physics.pressure.speed_of_sound",
+                             "cannot derive the speed of sound: no gravity and no motion; "
+                             "set speed_of_sound or expected_max_speed")
+    return pr.speed_factor * v, f"{pr.speed_factor:g} x {v:.3g} m/s ({src})", v
+
+
+def assemble(scene, file="") -> Assembly:
+    """Sample bodies and walls, calibrate masses and wall volumes, derive c and limits.
+
+    Raises SceneError (with ``file``) for geometry that cannot be used.
+    """
+    sim = scene.simulation
+    d = sim.particle_spacing
+    H = sim.support_ratio * d
+    kernels = KERNEL_SETS[sim.kernel]
+    delta0 = lattice_sum(kernels.value, d, H)
+    c = scene.container
+    lo = np.asarray(c.lower, float)
+    hi = np.asarray(c.upper, float)
+    lattice = Lattice(origin=lo, spacing=d)
+    cells = np.floor((hi - lo) / d + 1e-9).astype(np.int64)
+    try:
+        positions = sample_bodies(scene.bodies, lattice, cells)
+    except GeometryError as exc:
+        raise SceneError(file, exc.key, exc.message) from None
+    materials = {m.name: (i, m) for i, m in enumerate(scene.materials)}
+
+    walls = sample_walls(c.type, lo, hi, d, c.layers)
+    cal = flat_wall_calibration(kernels.value, d, H, c.layers, delta0)
+    vb = akinci_volumes(walls, kernels.value, H) * cal
+
+    n_moving = sum(len(p) for p in positions)
+    state = ParticleState(0, capacity=len(walls) + n_moving)
+    state.append(kind=np.full(len(walls), Kind.BOUNDARY, np.int8), body=np.full(len(walls), -1),
+                 phase=np.full(len(walls), -1), x=walls, volume=vb, mass=np.ones(len(walls)),
+                 rest_density=np.zeros(len(walls)))
+    state.n_boundary = len(walls)
+    infos = []
+    fluid_tops = []
+    up = -np.asarray(sim.gravity, float)
+    up = up / np.linalg.norm(up) if np.linalg.norm(up) > 0 else np.array([0.0, 0.0, 1.0])
+    floor_level = float(min(np.dot(corner, up) for corner in
+                            np.array(np.meshgrid(*zip(lo, hi))).T.reshape(-1, 3)))
+    nu_max = 0.0
+    for b, (body, p) in enumerate(zip(scene.bodies, positions)):
+        mi, mat = materials[body.material]
+        m = mat.density / delta0
+        k = Kind.FLUID if mat.kind == "fluid" else Kind.SOLID
+        nu_max = max(nu_max, mat.kinematic_viscosity)
+        state.append(kind=np.full(len(p), k, np.int8), body=np.full(len(p), b),
+                     phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
+                     mass=np.full(len(p), m), rest_density=np.full(len(p), mat.density),
+                     density=np.full(len(p), mat.density), volume=np.full(len(p), 1.0 / delta0),
+                     viscosity=np.full(len(p), mat.density * mat.kinematic_viscosity))
+        infos.append(BodyInfo(body.name, mat.name, mat.kind, len(p), m, mat.density))
+        if mat.kind == "fluid":
+            fluid_tops.append(float(np.max(p @ up)) + 0.5 * d)
+    try:
+        cs, src, vexp = _speed_of_sound(scene, fluid_tops, floor_level)
+    except SceneError as exc:
+        raise SceneError(file, exc.key, exc.message) from None
+    walled = np.ones((3, 2), dtype=np.bool_)
+    if c.type == "floor":
+        walled[:] = False
+        walled[2, 0] = True
+    margin = (c.layers + 1) * d
+    return Assembly(state=state, kernels=kernels, d=d, H=H, h=0.5 * H, delta0=delta0, c=cs,
+                    c_source=src, expected_max_speed=vexp, nu_max=nu_max,
+                    wall_calibration=cal, bodies=infos, n_walls=len(walls),
+                    box_lo=lo.copy(), box_hi=hi.copy(), walled=walled,
+                    grid_lo=lo - margin, grid_hi=hi + margin)

@@ -1,0 +1,228 @@
+"""Command line: parse -> load scene -> assemble -> run. No physics here.
+
+Exit codes (also in the README):
+
+== =============================================================
+0  success
+2  usage error (unknown command or option)
+3  invalid scene: bad key, value, mesh or geometry; nothing was run
+4  the simulation went unstable; finished frames stay readable
+5  output folder problem (holds another run; cannot write)
+130 interrupted (Ctrl-C / SIGTERM); finished frames stay readable
+== =============================================================
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import signal
+import sys
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+EXIT_SCENE = 3
+EXIT_UNSTABLE = 4
+EXIT_OUTPUT = 5
+EXIT_INTERRUPTED = 130
+
+
+def _err(msg: str) -> None:
+    print(f"sphsolid: error: {msg}", file=sys.stderr)
+
+
+def _load(args):
+    from .assemble import assemble
+    from .scene import load_scene
+
+    scene = load_scene(args.scene, args.set or ())
+    return scene, assemble(scene, args.scene)
+
+
+def _set_threads(n: int) -> None:
+    import numba
+
+    n = n or numba.config.NUMBA_NUM_THREADS
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _available_memory() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def _limits_at_start(scene, asm):
+    """The first time step, estimated with the expected speed and gravity: (dt, limit)."""
+    rule = scene.simulation.time_step
+    h = asm.h
+    g = math.sqrt(sum(x * x for x in scene.simulation.gravity))
+    v = asm.expected_max_speed or 0.0
+    limits = {"max": rule.max}
+    if asm.c is not None:
+        limits["acoustic_cfl"] = rule.cfl * h / (asm.c + v)
+    if g > 0:
+        limits["force"] = rule.force_factor * math.sqrt(h / g)
+    nu = asm.nu_max if scene.physics.viscosity is not None else 0.0
+    if scene.physics.artificial_viscosity is not None and asm.c:
+        nu = max(nu, scene.physics.artificial_viscosity.alpha * h * asm.c / 10.0)
+    if nu > 0:
+        limits["viscous"] = rule.viscous_factor * h * h / nu
+    which = min(limits, key=limits.get)
+    return limits[which], which, limits
+
+
+def cmd_validate(args) -> int:
+    from .simulation import frame_times
+    from .step import build_passes
+
+    scene, asm = _load(args)
+    st = asm.state
+    print(f"scene            {args.scene}: valid")
+    print(f"particle spacing d = {asm.d:.6g} m; support H = {asm.H:.6g} m "
+          f"({scene.simulation.support_ratio:g} d); smoothing length h = {asm.h:.6g} m")
+    print(f"kernel set       {asm.kernels.name}; density model {scene.simulation.density_model}")
+    print(f"particles        {st.n - st.n_boundary} moving, {st.n_boundary} wall "
+          f"(Akinci volumes x {asm.wall_calibration:.4f} flat-wall calibration)")
+    for b in asm.bodies:
+        print(f"  body {b.name!r:<14s} {b.kind:<6s} {b.material!r:<10s} {b.count:8d} particles, "
+              f"{b.mass:.4g} kg each, rho0 {b.rest_density:g} kg/m^3, "
+              f"total {b.mass * b.count:.4g} kg")
+    if asm.c is not None:
+        print(f"speed of sound   c = {asm.c:.4g} m/s ({asm.c_source}); "
+              f"linear EOS k = c^2 = {asm.c ** 2:.4g} m^2/s^2")
+    else:
+        print("speed of sound   none: the scene has no [physics.pressure]")
+    dt, which, limits = _limits_at_start(scene, asm)
+    detail = ", ".join(f"{k} {v:.3e} s" for k, v in sorted(limits.items(), key=lambda kv: kv[1]))
+    frames = frame_times(scene.simulation.end_time, scene.simulation.fps)
+    print(f"time step        ~{dt:.3e} s, set by the {which} limit ({detail})")
+    print(f"frames           {len(frames)} ({scene.simulation.fps:g} fps over "
+          f"{scene.simulation.end_time:g} s), ~{(1.0 / scene.simulation.fps) / dt:.0f} steps per frame")
+    passes = build_passes(scene, asm.c, asm.nu_max)
+    print(f"passes           {', '.join(p.name for p in passes)}")
+    mem = asm.memory_bytes()
+    print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")
+    return EXIT_OK
+
+
+def _prepare_out(out: Path, overwrite: bool) -> None:
+    if (out / "run.json").exists() or (out / "particles").exists():
+        if not overwrite:
+            raise FileExistsError(f"{out} already holds a run; pass --overwrite to replace it "
+                                  f"or choose another --out")
+        for name in ("particles", "failure_dump.vtu", "run.json", "particles.pvd", "walls.vtu",
+                     "scene.toml"):
+            p = out / name
+            if p.is_dir():
+                shutil.rmtree(p)
+            elif p.exists():
+                p.unlink()
+
+
+def cmd_run(args) -> int:
+    from .io.progress import Progress
+    from .scene import dump_scene
+    from .simulation import Run, Simulation, frame_times
+    from .step import Unstable
+
+    scene, asm = _load(args)
+    need, have = asm.memory_bytes(), _available_memory()
+    if need > 0.8 * have:
+        _err(f"{args.scene}: the scene needs ~{need / 2 ** 30:.1f} GiB, more than 80% of the "
+             f"{have / 2 ** 30:.1f} GiB this machine has; use a larger particle_spacing")
+        return EXIT_SCENE
+    _set_threads(args.threads if args.threads is not None else scene.simulation.threads)
+    out = Path(args.out or scene.output.dir)
+    try:
+        _prepare_out(out, args.overwrite)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _err(str(exc))
+        return EXIT_OUTPUT
+    sim = Simulation(scene, asm)
+    n_frames = len(frame_times(scene.simulation.end_time, scene.simulation.fps)) - 1
+    progress = Progress(n_frames, scene.simulation.end_time, quiet=args.quiet)
+    progress.message(f"sphsolid: {args.scene} -> {out}: {asm.state.n - asm.state.n_boundary} "
+                     f"particles, {asm.state.n_boundary} wall particles; "
+                     f"passes: {', '.join(sim.pass_names)}")
+    run = Run(sim, out, dump_scene(scene), progress)
+    previous = signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        run.execute()
+    except Unstable as exc:
+        f = run.failure
+        _err(f"{args.scene}: unstable at t = {f['time']:.6g} s, step {f['step']}: {exc} "
+             f"[quantity: {f['quantity']}; particle ids {f['particle_ids'][:10]}"
+             f"{' ...' if len(f['particle_ids']) > 10 else ''}]; dump in {out / f['dump']}; "
+             f"{len(run.frames)} finished frames kept in {out}")
+        return EXIT_UNSTABLE
+    except KeyboardInterrupt:
+        _err(f"interrupted at t = {sim.t:.6g} s; {len(run.frames)} finished frames kept in {out}")
+        return EXIT_INTERRUPTED
+    except OSError as exc:
+        _err(f"cannot write output: {exc}")
+        return EXIT_OUTPUT
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    progress.message(run.summary())
+    return EXIT_OK
+
+
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
+def cmd_keys(args) -> int:
+    from .scene import iter_keys
+
+    for key, tname, default, unit, meta, doc in iter_keys():
+        bounds = []
+        if meta.get("choices"):
+            bounds.append("one of " + ", ".join(meta["choices"]))
+        if meta.get("lo") is not None:
+            bounds.append((">" if meta.get("lo_open") else ">=") + f" {meta['lo']:g}")
+        if meta.get("hi") is not None:
+            bounds.append(f"<= {meta['hi']:g}")
+        unit_s = f" [{unit}]" if unit else ""
+        print(f"{key}{unit_s}: {tname}, default {default!r}"
+              f"{'; ' + '; '.join(bounds) if bounds else ''}. {doc}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sphsolid", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def scene_args(sp):
+        sp.add_argument("scene", help="scene file (TOML)")
+        sp.add_argument("--set", action="append", metavar="KEY=VALUE",
+                        help="override a scene key, e.g. --set simulation.end_time=0.5")
+
+    r = sub.add_parser("run", help="run a scene, writing frames to OUT")
+    scene_args(r)
+    r.add_argument("--out", help="output folder (default: the scene's output.dir)")
+    r.add_argument("--threads", type=int, help="Numba threads (default: scene, else all cores)")
+    r.add_argument("--overwrite", action="store_true", help="replace a run already in OUT")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.set_defaults(func=cmd_run)
+    v = sub.add_parser("validate", help="check a scene and print what the run would do")
+    scene_args(v)
+    v.set_defaults(func=cmd_validate)
+    k = sub.add_parser("keys", help="list every scene key with unit, default and bounds")
+    k.set_defaults(func=cmd_keys)
+    return p
+
+
+def main(argv=None) -> int:
+    from .scene import SceneError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SceneError as exc:
+        _err(str(exc))
+        return EXIT_SCENE

@@ -1,0 +1,69 @@
+"""Closed triangle meshes: loading (OBJ/STL/PLY through trimesh), checks, inside test.
+
+The inside test is the generalised winding number (Jacobson, Kavan & Sorkine-Hornung 2013,
+"Robust inside-outside segmentation using generalized winding numbers", SIGGRAPH 2013):
+the solid angle of every triangle seen from the point (Van Oosterom & Strackee 1983),
+summed and divided by 4 pi. It is 1 inside a closed, outward-wound mesh and 0 outside,
+needs no spatial index, and is exact for the closed meshes we accept.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from numba import njit, prange
+
+
+class MeshError(Exception):
+    """A mesh file that cannot be used as a closed body."""
+
+
+def load_closed_mesh(path, scale: float = 1.0, translate=(0.0, 0.0, 0.0)):
+    """Vertices [m] and faces of a closed mesh, outward wound; raise MeshError otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise MeshError(f"mesh file {path} does not exist")
+    if path.stat().st_size == 0:
+        raise MeshError(f"mesh file {path} is empty")
+    import trimesh  # ~0.5 s to import: only where a mesh is used
+
+    try:
+        mesh = trimesh.load(str(path), force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise MeshError(f"cannot read mesh {path}: {exc}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise MeshError(f"mesh file {path} has no triangles")
+    if not mesh.is_watertight:
+        raise MeshError(f"mesh {path} is not closed (watertight): it has holes or open edges")
+    if mesh.volume < 0:
+        mesh.invert()
+    if abs(mesh.volume) <= 0:
+        raise MeshError(f"mesh {path} encloses no volume")
+    v = np.asarray(mesh.vertices, dtype=np.float64) * scale + np.asarray(translate, dtype=np.float64)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    return v, f
+
+
+@njit(cache=True, parallel=True)
+def winding_numbers(points, vertices, faces):
+    """Generalised winding number of every point with respect to the triangle mesh."""
+    out = np.zeros(points.shape[0])
+    for p in prange(points.shape[0]):
+        total = 0.0
+        for t in range(faces.shape[0]):
+            a = vertices[faces[t, 0]] - points[p]
+            b = vertices[faces[t, 1]] - points[p]
+            c = vertices[faces[t, 2]] - points[p]
+            la = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+            lb = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+            lc = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+            det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                   + a[2] * (b[0] * c[1] - b[1] * c[0]))
+            ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+            ac = a[0] * c[0] + a[1] * c[1] + a[2] * c[2]
+            bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2]
+            den = la * lb * lc + ab * lc + ac * lb + bc * la
+            total += 2.0 * math.atan2(det, den)
+        out[p] = total / (4.0 * math.pi)
+    return out

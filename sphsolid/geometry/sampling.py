@@ -1,0 +1,102 @@
+"""Particle sampling of bodies on one lattice shared by the whole scene.
+
+Every body is sampled on the simple cubic lattice ``origin + (k + 1/2) d`` anchored at the
+container's lower corner, so bodies that touch pack without gaps or overlaps, and an
+overlap is simply a lattice site claimed twice.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh import MeshError, load_closed_mesh, winding_numbers
+
+
+class GeometryError(Exception):
+    """A body that cannot be sampled; ``key`` names the scene key at fault."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        self.message = message
+        super().__init__(f"{key}: {message}")
+
+
+@dataclass(frozen=True)
+class Lattice:
+    origin: np.ndarray  # m, the container's lower corner
+    spacing: float      # m
+
+    def sites_in_box(self, lower, upper):
+        """Integer lattice indices (M, 3) of the sites inside the closed box [lower, upper]."""
+        d = self.spacing
+        eps = 1e-9 * d
+        lo = np.ceil((np.asarray(lower) - self.origin - eps) / d - 0.5).astype(np.int64)
+        hi = np.floor((np.asarray(upper) - self.origin + eps) / d - 0.5).astype(np.int64)
+        if np.any(hi < lo):
+            return np.zeros((0, 3), dtype=np.int64)
+        axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
+        g = np.meshgrid(*axes, indexing="ij")
+        return np.stack([a.ravel() for a in g], axis=1)
+
+    def position(self, idx: np.ndarray) -> np.ndarray:
+        return self.origin + (idx + 0.5) * self.spacing
+
+
+def sample_body(body, lattice: Lattice, key: str) -> np.ndarray:
+    """Lattice indices (M, 3) of the sites inside ``body`` (a schema.Body)."""
+    d = lattice.spacing
+    if body.shape == "box":
+        idx = lattice.sites_in_box(body.lower, body.upper)
+    elif body.shape == "sphere":
+        c = np.asarray(body.center)
+        r = body.radius
+        idx = lattice.sites_in_box(c - r, c + r)
+        p = lattice.position(idx)
+        idx = idx[np.sum((p - c) ** 2, axis=1) <= r * r * (1 + 1e-12)]
+    elif body.shape == "mesh":
+        try:
+            v, f = load_closed_mesh(body.file, body.scale, body.translate)
+        except MeshError as exc:
+            raise GeometryError(f"{key}.file", str(exc)) from None
+        idx = lattice.sites_in_box(v.min(axis=0), v.max(axis=0))
+        if len(idx):
+            wn = winding_numbers(lattice.position(idx), v, f)
+            idx = idx[wn > 0.5]
+    else:  # the schema's choices make this unreachable from a scene file
+        raise GeometryError(f"{key}.shape", f"unknown shape {body.shape!r}")
+    if len(idx) == 0:
+        raise GeometryError(key, f"body {body.name!r} contains no lattice site at spacing "
+                                 f"{d} m: it is smaller than one particle")
+    return idx
+
+
+def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray):
+    """Sample all bodies; refuse bodies outside the container or overlapping each other.
+
+    Returns a list of (M_b, 3) position arrays [m], one per body.
+    """
+    all_idx = []
+    for b, body in enumerate(bodies):
+        key = f"bodies[{b}]"
+        idx = sample_body(body, lattice, key)
+        outside = np.any((idx < 0) | (idx >= container_cells), axis=1)
+        if np.any(outside):
+            p = lattice.position(idx[np.argmax(outside)])
+            raise GeometryError(key, f"body {body.name!r} extends outside the container "
+                                     f"({int(outside.sum())} particles, e.g. at {p.round(6).tolist()} m)")
+        all_idx.append(idx)
+    # overlap: a site claimed by two bodies
+    if len(all_idx) > 1:
+        dims = container_cells.astype(np.int64)
+        lin = [(i[:, 2] * dims[1] + i[:, 1]) * dims[0] + i[:, 0] for i in all_idx]
+        owner = np.concatenate([np.full(len(l), b) for b, l in enumerate(lin)])
+        flat = np.concatenate(lin)
+        order = np.argsort(flat, kind="stable")
+        dup = np.nonzero(flat[order][1:] == flat[order][:-1])[0]
+        if len(dup):
+            a, b = sorted((owner[order][dup[0]], owner[order][dup[0] + 1]))
+            n = len(dup)
+            raise GeometryError(f"bodies[{b}]", f"body {bodies[b].name!r} overlaps body "
+                                                f"{bodies[a].name!r} ({n} shared particle sites)")
+    return [lattice.position(i) for i in all_idx]

@@ -1,0 +1,1 @@
+"""Files: particle frames (VTU + PVD for ParaView), run records, progress lines."""

@@ -1,0 +1,76 @@
+"""Particle frames for ParaView: ``OUT/particles/frame_NNNNN.vtu`` (zlib-compressed binary,
+float32) and ``OUT/particles.pvd`` listing every frame with its simulated time [s].
+
+Point data per moving particle: ``velocity`` [m/s], ``density`` [kg/m^3], ``pressure`` [Pa],
+``kind`` (0 fluid, 1 solid), ``body`` (index into the scene's bodies), ``id`` (stable
+particle id). The walls are written once to ``OUT/walls.vtu``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .files import atomic_write, atomic_write_text
+
+
+def _write_vtu(path, points, point_data) -> None:
+    import meshio
+
+    cells = [("vertex", np.arange(len(points), dtype=np.int64).reshape(-1, 1))]
+    mesh = meshio.Mesh(np.asarray(points, dtype=np.float32), cells, point_data=point_data)
+    atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+
+
+def frame_fields(state) -> dict:
+    s = state.moving
+    return {
+        "velocity": state.v[s].astype(np.float32),
+        "density": state.density[s].astype(np.float32),
+        "pressure": state.pressure[s].astype(np.float32),
+        "kind": state.kind[s].astype(np.int32),
+        "body": state.body[s].astype(np.int32),
+        "id": np.arange(state.n - state.n_boundary, dtype=np.int32),
+    }
+
+
+class FrameWriter:
+    def __init__(self, out_dir):
+        self.out = Path(out_dir)
+        self.dir = self.out / "particles"
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.times: list[tuple[int, float]] = []
+
+    def frame_path(self, k: int) -> Path:
+        return self.dir / f"frame_{k:05d}.vtu"
+
+    def write_walls(self, state) -> None:
+        nb = state.n_boundary
+        if nb:
+            _write_vtu(self.out / "walls.vtu", state.x[:nb],
+                       {"volume": state.volume[:nb].astype(np.float32)})
+
+    def write(self, k: int, t: float, state) -> Path:
+        path = self.frame_path(k)
+        _write_vtu(path, state.x[state.moving], frame_fields(state))
+        self.times.append((k, t))
+        self._write_pvd()
+        return path
+
+    def _write_pvd(self) -> None:
+        rows = "\n".join(
+            f'    <DataSet timestep="{t:.9g}" part="0" file="particles/frame_{k:05d}.vtu"/>'
+            for k, t in self.times)
+        text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
+                f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
+        atomic_write_text(self.out / "particles.pvd", text)
+
+
+def write_dump(path, state, ids, reason: str) -> None:
+    """The particles named in a failure, with every field, for post-mortem in ParaView."""
+    ids = np.asarray(ids, dtype=np.int64)
+    idx = state.n_boundary + ids
+    fields = {k: v[ids] for k, v in frame_fields(state).items()}
+    fields["force"] = state.force[idx].astype(np.float32)
+    pts = np.nan_to_num(state.x[idx], nan=0.0, posinf=0.0, neginf=0.0)
+    _write_vtu(path, pts, fields)

@@ -1,0 +1,158 @@
+"""Smoothing kernels in 3D, written with the support radius ``H`` (W = 0 for r >= H).
+
+Sign convention, written once for the whole package: for a pair (i, j) with
+``x_ij = x_i - x_j`` and ``r = |x_ij|``,
+
+    grad_i W_ij = W'(r) * x_ij / r = grad_factor(r) * x_ij,
+
+and because W' <= 0 this vector points from i toward j. ``grad_i W_ij = -grad_j W_ji``.
+
+Kernels (physics.md §2.1, §2.2):
+
+* cubic spline (Monaghan 1992 in the support-radius form used by SPlisHSPlasH),
+  ``k = 8/(pi H^3)``, ``q = r/H``.
+* Müller, Charypar & Gross 2003, "Particle-based fluid simulation for interactive
+  applications", SCA 2003: poly6 (density), spiky (its gradient, for pressure) and
+  viscosity (its Laplacian, for viscosity).
+
+A *kernel set* names the kernel used for each role (value, gradient, Laplacian). The
+Laplacian role is either Müller's viscosity-kernel Laplacian or the Brookshaw (1985)
+gradient-based Laplacian ``-2 r W'(r)/(r^2 + 0.01 H^2)``, which is positive everywhere
+and, unlike the cubic spline's own second derivative, never changes sign.
+
+Kernel ids are small integers so that one compiled pass serves every kernel; the
+Python-level choice is by name through ``KERNEL_SETS``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+FLOAT = np.float64
+
+CUBIC = 0
+POLY6 = 1
+SPIKY = 2
+VISCOSITY = 3
+#: Laplacian role only: Brookshaw's Laplacian built from the gradient kernel.
+BROOKSHAW = 10
+
+_PI = math.pi
+_R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0
+
+
+@njit(cache=True, inline="always")
+def w(kid, r, H):
+    """Kernel value W(r) [1/m^3]."""
+    if r >= H:
+        return 0.0
+    if kid == CUBIC:
+        q = r / H
+        k = 8.0 / (_PI * H * H * H)
+        if q <= 0.5:
+            return k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+        t = 1.0 - q
+        return 2.0 * k * t * t * t
+    if kid == POLY6:
+        t = H * H - r * r
+        return 315.0 / (64.0 * _PI * H**9) * t * t * t
+    if kid == SPIKY:
+        t = H - r
+        return 15.0 / (_PI * H**6) * t * t * t
+    if kid == VISCOSITY:
+        if r < _R_EPS * H:
+            r = _R_EPS * H  # W_visc is singular at 0; never evaluated there in practice
+        return 15.0 / (2.0 * _PI * H**3) * (
+            -r**3 / (2.0 * H**3) + r * r / (H * H) + H / (2.0 * r) - 1.0)
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def dw(kid, r, H):
+    """Radial derivative W'(r) [1/m^4] (<= 0 for all kernels used for gradients)."""
+    if r >= H:
+        return 0.0
+    if kid == CUBIC:
+        q = r / H
+        c = 48.0 / (_PI * H**4)
+        if q <= 0.5:
+            return c * q * (3.0 * q - 2.0)
+        t = 1.0 - q
+        return -c * t * t
+    if kid == POLY6:
+        t = H * H - r * r
+        return -945.0 / (32.0 * _PI * H**9) * r * t * t
+    if kid == SPIKY:
+        t = H - r
+        return -45.0 / (_PI * H**6) * t * t
+    if kid == VISCOSITY:
+        if r < _R_EPS * H:
+            return 0.0
+        return 15.0 / (2.0 * _PI * H**3) * (
+            -1.5 * r * r / H**3 + 2.0 * r / (H * H) - H / (2.0 * r * r))
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def grad_factor(kid, r, H):
+    """``W'(r)/r`` so that ``grad_i W_ij = grad_factor * x_ij``; 0 for coincident points."""
+    if r < _R_EPS * H or r >= H:
+        return 0.0
+    return dw(kid, r, H) / r
+
+
+@njit(cache=True, inline="always")
+def laplacian(lap_kid, grad_kid, r, H):
+    """Laplacian weight L(r) >= 0 used in ``sum_j V_j (A_j - A_i) L_ij ~ lap A``."""
+    if r >= H:
+        return 0.0
+    if lap_kid == VISCOSITY:
+        return 45.0 / (_PI * H**6) * (H - r)
+    if lap_kid == POLY6:
+        return -945.0 / (32.0 * _PI * H**9) * (H * H - r * r) * (3.0 * H * H - 7.0 * r * r)
+    # Brookshaw 1985: -2 r W'(r) / (r^2 + 0.01 H^2); the 0.01 H^2 keeps coincident pairs finite.
+    return -2.0 * r * dw(grad_kid, r, H) / (r * r + 0.01 * H * H)
+
+
+@dataclass(frozen=True)
+class KernelSet:
+    """Kernels per role. ``value`` for density and colour, ``gradient`` for forces."""
+
+    name: str
+    value: int
+    gradient: int
+    laplacian: int
+
+
+KERNEL_SETS = {
+    "cubic": KernelSet("cubic", CUBIC, CUBIC, BROOKSHAW),
+    "mueller2003": KernelSet("mueller2003", POLY6, SPIKY, VISCOSITY),
+}
+
+#: Kernel functions by name, for tests and tools.
+KERNEL_IDS = {"cubic": CUBIC, "poly6": POLY6, "spiky": SPIKY, "viscosity": VISCOSITY}
+
+
+@njit(cache=True)
+def lattice_sum(kid, d, H):
+    """``sum_j W(x_i - x_j)`` over an infinite simple cubic lattice of spacing d (self included).
+
+    Used to calibrate particle masses so that a lattice at rest has its rest density
+    (physics.md §2.3): ``m = rho0 / lattice_sum``.
+    """
+    n = int(math.ceil(H / d)) + 1
+    s = 0.0
+    for a in range(-n, n + 1):
+        for b in range(-n, n + 1):
+            for c in range(-n, n + 1):
+                r = d * math.sqrt(a * a + b * b + c * c)
+                s += w(kid, r, H)
+    return s
+
+
+def evaluate(kid: int, r: np.ndarray, H: float) -> np.ndarray:
+    """Vectorised kernel value for plotting and tests."""
+    return np.array([w(kid, float(x), H) for x in np.ravel(r)]).reshape(np.shape(r))

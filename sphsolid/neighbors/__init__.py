@@ -1,0 +1,10 @@
+"""Neighbour search: a cell-linked list (production) and brute force (the test oracle).
+
+Both return the same CSR structure for query particles ``i in [first, n)``: the neighbours
+of particle ``i`` are ``index[start[i - first]:start[i - first + 1]]``, every particle ``j`` in
+``[0, n)`` with ``|x_i - x_j| < H``, the particle itself included (density sums need W(0)).
+"""
+from .cell_list import CellList
+from .brute_force import brute_force_neighbors
+
+__all__ = ["CellList", "brute_force_neighbors"]

@@ -1,0 +1,1 @@
+"""Physics models, one per module, each citing its paper and equations."""

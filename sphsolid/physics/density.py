@@ -1,0 +1,51 @@
+"""Particle density, selectable by name (paper §3.1 Eq. (1) and §3.2 Eq. (5)).
+
+* ``number_density`` — the paper's Eq. (5), after Solenthaler & Pajarola 2008, "Density
+  contrast SPH interfaces", SCA 2008 (and Ott & Schnetter 2003): ``rho_i = m_i sum_j W_ij``.
+  Each particle treats its neighbours as if they had its own mass, so a 1:10 interface
+  is not smeared: a water particle next to the duck keeps ~1000 kg/m^3.
+* ``standard`` — Eq. (1) applied to density: ``rho_i = sum_j m_j W_ij``, for comparison.
+
+Walls (Akinci et al. 2012) add ``rho0_i sum_b V_b W_ib`` in both models (physics.md §2.4):
+a wall particle weighs as much as the fluid it stands in for. The sums include the
+particle itself (W(0)). The current volume is ``V_i = m_i / rho_i`` (Eq. (5): ``1/delta_i``).
+"""
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from ..kernels import w
+
+NUMBER_DENSITY = 0
+STANDARD = 1
+DENSITY_MODELS = {"number_density": NUMBER_DENSITY, "standard": STANDARD}
+
+
+@njit(cache=True, parallel=True)
+def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, index, density):
+    """Density of every moving particle ``i >= nb``; updates ``volume[i] = m_i / rho_i``."""
+    n = x.shape[0]
+    for q in prange(n - nb):
+        i = nb + q
+        s_dyn = 0.0
+        s_wall = 0.0
+        for k in range(start[q], start[q + 1]):
+            j = index[k]
+            ex = x[i, 0] - x[j, 0]
+            ey = x[i, 1] - x[j, 1]
+            ez = x[i, 2] - x[j, 2]
+            wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
+            if j < nb:
+                s_wall += volume[j] * wij
+            elif model == NUMBER_DENSITY:
+                s_dyn += wij
+            else:
+                s_dyn += mass[j] * wij
+        if model == NUMBER_DENSITY:
+            rho = mass[i] * s_dyn + rest_density[i] * s_wall  # Eq. (5) + walls
+        else:
+            rho = s_dyn + rest_density[i] * s_wall  # Eq. (1) + walls
+        density[i] = rho
+        volume[i] = mass[i] / rho

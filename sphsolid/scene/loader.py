@@ -1,0 +1,311 @@
+"""TOML scene -> frozen dataclasses, with errors that name the file, the key and a fix.
+
+Every error is a :class:`SceneError` whose text is one line:
+``<file>: <key.path>: <what is wrong>[ (did you mean '<key>'?)]``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import re
+import tomllib
+import typing
+from pathlib import Path
+
+from . import schema
+from .schema import SHAPE_KEYS, Scene
+
+
+class SceneError(Exception):
+    """A scene that cannot be run; the message is one line for the user."""
+
+    def __init__(self, file, key: str, message: str):
+        self.file = str(file)
+        self.key = key
+        self.message = message
+        where = f"{self.file}: {key}: " if key else f"{self.file}: "
+        super().__init__(where + message)
+
+
+# --------------------------------------------------------------------------- overrides
+_IDX = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+
+
+def _split_key(path: str) -> list:
+    parts: list = []
+    for tok in path.split("."):
+        m = _IDX.match(tok)
+        if m:
+            parts += [m.group(1), int(m.group(2))]
+        elif tok.isdigit():
+            parts.append(int(tok))
+        elif tok:
+            parts.append(tok)
+        else:
+            raise ValueError(f"empty component in key {path!r}")
+    return parts
+
+
+def parse_override(text: str):
+    """``a.b[0].c=value`` -> (['a', 'b', 0, 'c'], value); value parsed as TOML, else a string."""
+    if "=" not in text:
+        raise ValueError(f"--set expects key=value, got {text!r}")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return _split_key(key), value
+
+
+def apply_override(data: dict, parts: list, value) -> None:
+    node = data
+    for k, nxt in zip(parts[:-1], parts[1:]):
+        if isinstance(k, int):
+            if not isinstance(node, list) or k >= len(node):
+                raise ValueError(f"index {k} is out of range")
+            node = node[k]
+        else:
+            if k not in node:
+                node[k] = [] if isinstance(nxt, int) else {}
+            node = node[k]
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise ValueError(f"index {last} is out of range")
+    node[last] = value
+
+
+# --------------------------------------------------------------------------- conversion
+def _fmt_path(path: list) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (("." if out else "") + p)
+    return out
+
+
+def _unwrap_optional(tp):
+    if typing.get_origin(tp) is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return args[0], True
+    return tp, False
+
+
+def _type_name(tp) -> str:
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is str:
+        return "a string"
+    if tp is bool:
+        return "true or false"
+    if typing.get_origin(tp) is tuple:
+        return "a list"
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    return str(tp)
+
+
+def _convert(tp, value, path, file):
+    key = _fmt_path(path)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise SceneError(file, key, f"expected true or false, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(file, key, f"expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SceneError(file, key, f"expected a finite number, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise SceneError(file, key, f"expected an integer, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise SceneError(file, key, f"expected a string, got {value!r}")
+        return value
+    if typing.get_origin(tp) is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, list):
+            raise SceneError(file, key, f"expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, path + [i], file) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise SceneError(file, key, f"expected a list of {len(args)} numbers, got {value!r}")
+        return tuple(_convert(a, v, path + [i], file) for i, (a, v) in enumerate(zip(args, value)))
+    if dataclasses.is_dataclass(tp):
+        return from_dict(tp, value, path, file)
+    raise TypeError(f"unsupported schema type {tp}")  # a bug in schema.py, not user input
+
+
+def _check_bounds(f: dataclasses.Field, value, key, file):
+    meta = f.metadata
+    unit = f" {meta['unit']}" if meta.get("unit") else ""
+    choices = meta.get("choices")
+    if choices and value not in choices:
+        close = difflib.get_close_matches(str(value), [str(c) for c in choices], n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise SceneError(file, key, f"{value!r} is not one of {', '.join(map(repr, choices))}{hint}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None and isinstance(value, (int, float)):
+        if value < lo or (meta.get("lo_open") and value == lo):
+            op = ">" if meta.get("lo_open") else ">="
+            raise SceneError(file, key, f"must be {op} {lo}{unit}, got {value}")
+    if hi is not None and isinstance(value, (int, float)) and value > hi:
+        raise SceneError(file, key, f"must be <= {hi}{unit}, got {value}")
+
+
+def from_dict(cls, data, path: list, file):
+    """Build dataclass ``cls`` from a TOML table, rejecting unknown keys and bad values."""
+    key = _fmt_path(path)
+    if not isinstance(data, dict):
+        raise SceneError(file, key or "(top level)", f"expected a table, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k in data:
+        if k not in fields:
+            close = difflib.get_close_matches(k, list(fields), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(file, _fmt_path(path + [k]), f"unknown key{hint}")
+    kwargs = {}
+    for name, f in fields.items():
+        sub = path + [name]
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise SceneError(file, _fmt_path(sub), "missing required key")
+            continue
+        tp, optional = _unwrap_optional(hints[name])
+        value = _convert(tp, data[name], sub, file)
+        _check_bounds(f, value, _fmt_path(sub), file)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+# --------------------------------------------------------------------------- cross-checks
+def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
+    names = [m.name for m in scene.materials]
+    for i, m in enumerate(scene.materials):
+        if names.index(m.name) != i:
+            raise SceneError(file, f"materials[{i}].name", f"duplicate material {m.name!r}")
+    if not scene.bodies:
+        raise SceneError(file, "bodies", "the scene has no [[bodies]]")
+    body_names = [b.name for b in scene.bodies]
+    c = scene.container
+    if any(u <= l for l, u in zip(c.lower, c.upper)):
+        raise SceneError(file, "container.upper", "must exceed container.lower in x, y and z")
+    d = scene.simulation.particle_spacing
+    if min(u - l for l, u in zip(c.lower, c.upper)) < 2 * d:
+        raise SceneError(file, "container", f"the container is thinner than two particle "
+                                            f"spacings ({2 * d} m)")
+    bodies = []
+    for i, b in enumerate(scene.bodies):
+        here = f"bodies[{i}]"
+        if body_names.index(b.name) != i:
+            raise SceneError(file, f"{here}.name", f"duplicate body {b.name!r}")
+        if b.material not in names:
+            close = difflib.get_close_matches(b.material, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(file, f"{here}.material", f"unknown material {b.material!r}{hint}")
+        defaults = {f.name: f.default for f in dataclasses.fields(schema.Body)}
+        for shape, keys in SHAPE_KEYS.items():
+            if shape == b.shape:
+                continue
+            for k in keys - SHAPE_KEYS[b.shape]:
+                if getattr(b, k) != defaults[k]:
+                    raise SceneError(file, f"{here}.{k}", f"not used by shape {b.shape!r}")
+        if b.shape == "box":
+            for k in ("lower", "upper"):
+                if getattr(b, k) is None:
+                    raise SceneError(file, f"{here}.{k}", "missing required key for a box")
+            if any(u <= l for l, u in zip(b.lower, b.upper)):
+                raise SceneError(file, f"{here}.upper", "must exceed lower in x, y and z")
+        elif b.shape == "sphere":
+            for k in ("center", "radius"):
+                if getattr(b, k) is None:
+                    raise SceneError(file, f"{here}.{k}", "missing required key for a sphere")
+        elif b.shape == "mesh":
+            if b.file is None:
+                raise SceneError(file, f"{here}.file", "missing required key for a mesh")
+            p = Path(b.file)
+            if not p.is_absolute():
+                p = (base_dir / p).resolve()
+            b = dataclasses.replace(b, file=str(p))
+        bodies.append(b)
+    pr = scene.physics.pressure
+    if pr is not None and pr.stiffness is not None and pr.speed_of_sound is not None:
+        raise SceneError(file, "physics.pressure.stiffness",
+                         "give either stiffness or speed_of_sound, not both")
+    if pr is not None and pr.stiffness is not None and pr.eos != "linear":
+        raise SceneError(file, "physics.pressure.stiffness",
+                         "stiffness is the linear EOS's k; for tait give speed_of_sound")
+    ts = scene.simulation.time_step
+    if ts.min >= ts.max:
+        raise SceneError(file, "simulation.time_step.min", "must be below time_step.max")
+    return dataclasses.replace(scene, bodies=tuple(bodies))
+
+
+def load_scene(path, overrides: list[str] | tuple = ()) -> Scene:
+    """Read, override, convert and check a scene file; raise :class:`SceneError` on any fault."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(path, "", "no such scene file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(path, "", f"cannot read: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(path, "", f"not valid TOML: {exc}") from None
+    for ov in overrides:
+        try:
+            parts, value = parse_override(ov)
+            apply_override(data, parts, value)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise SceneError(path, f"--set {ov}", str(exc)) from None
+    scene = from_dict(Scene, data, [], path)
+    return _cross_check(scene, path, path.parent)
+
+
+# --------------------------------------------------------------------------- writing
+def scene_to_dict(scene: Scene) -> dict:
+    """The fully resolved scene as plain TOML-able data (None values dropped)."""
+
+    def clean(obj):
+        if dataclasses.is_dataclass(obj):
+            return {f.name: clean(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                    if getattr(obj, f.name) is not None}
+        if isinstance(obj, tuple):
+            return [clean(v) for v in obj]
+        return obj
+
+    return clean(scene)
+
+
+def dump_scene(scene: Scene) -> str:
+    import tomli_w
+
+    return tomli_w.dumps(scene_to_dict(scene))
+
+
+def iter_keys(cls=Scene, prefix: str = ""):
+    """(key path, type, default, unit, bounds, doc) for every parameter, for ``sphsolid keys``."""
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp, _ = _unwrap_optional(hints[f.name])
+        key = f"{prefix}{f.name}"
+        origin_args = typing.get_args(tp)
+        if dataclasses.is_dataclass(tp):
+            yield from iter_keys(tp, key + ".")
+            continue
+        if typing.get_origin(tp) is tuple and origin_args and dataclasses.is_dataclass(origin_args[0]):
+            yield from iter_keys(origin_args[0], f"{key}[].")
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else "(required)"
+        yield key, _type_name(tp), default, f.metadata.get("unit", ""), f.metadata, f.metadata.get("doc", "")

@@ -1,0 +1,177 @@
+"""The scene format: every parameter's unit, default and bounds, in one place.
+
+Each section is a frozen dataclass; each field carries its unit, bounds, choices and a
+one-line description in ``metadata`` (built with :func:`param`). The loader in
+``loader.py`` reads only this description, so adding a parameter here is all it takes to
+make it parsed, range-checked, documented by ``sphsolid keys`` and written to the resolved
+``scene.toml``.
+
+Units are SI: m, s, kg, kg/m^3, Pa, m/s, m^2/s.
+"""
+from __future__ import annotations
+
+from dataclasses import MISSING, dataclass, field
+from typing import Optional, Tuple
+
+Vec3 = Tuple[float, float, float]
+
+
+def param(default=MISSING, *, unit: str = "", doc: str = "", lo=None, hi=None,
+          lo_open: bool = False, choices: tuple | None = None, default_factory=MISSING):
+    """A scene parameter: ``lo``/``hi`` are inclusive bounds unless ``lo_open``."""
+    meta = {"unit": unit, "doc": doc, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "choices": choices}
+    if default_factory is not MISSING:
+        return field(default_factory=default_factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def section(cls, doc: str = ""):
+    return field(default_factory=cls, metadata={"doc": doc, "section": True})
+
+
+# --------------------------------------------------------------------------- simulation
+@dataclass(frozen=True)
+class TimeStep:
+    """Adaptive time step: the minimum of every active limit (physics.md §4.2)."""
+
+    cfl: float = param(0.4, doc="acoustic CFL number: dt <= cfl * h / (c + v_max), h = H/2",
+                       lo=0.0, hi=1.0, lo_open=True)
+    force_factor: float = param(0.25, doc="body-force limit: dt <= f * sqrt(h / a_max)",
+                                lo=0.0, hi=1.0, lo_open=True)
+    viscous_factor: float = param(0.125, doc="viscous limit: dt <= f * h^2 / nu_max",
+                                  lo=0.0, hi=1.0, lo_open=True)
+    max: float = param(5e-3, unit="s", doc="largest step ever taken (caps every rule)",
+                       lo=0.0, lo_open=True)
+    min: float = param(1e-8, unit="s",
+                       doc="a step below this means the run went unstable: it stops",
+                       lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    end_time: float = param(1.0, unit="s", doc="simulated time", lo=0.0, lo_open=True)
+    fps: float = param(30.0, unit="1/s", doc="frames written per simulated second",
+                       lo=0.0, hi=10000.0, lo_open=True)
+    particle_spacing: float = param(0.02, unit="m", doc="lattice spacing d of all bodies",
+                                    lo=1e-5, hi=10.0)
+    support_ratio: float = param(2.0, doc="kernel support radius H in units of d",
+                                 lo=1.5, hi=4.0)
+    kernel: str = param("cubic", doc="kernel set: value / gradient / Laplacian",
+                        choices=("cubic", "mueller2003"))
+    density_model: str = param(
+        "number_density",
+        doc="number_density: the paper's Eq. (5), rho_i = m_i sum_j W_ij; "
+            "standard: Eq. (1), rho_i = sum_j m_j W_ij",
+        choices=("number_density", "standard"))
+    gravity: Vec3 = param((0.0, 0.0, -9.81), unit="m/s^2", doc="gravitational acceleration")
+    gravity_ramp: float = param(0.0, unit="s",
+                                doc="gravity rises smoothly from 0 over this time (0: at once)",
+                                lo=0.0)
+    threads: int = param(0, doc="Numba threads (0: all cores)", lo=0, hi=1024)
+    time_step: TimeStep = section(TimeStep, "time-step rule")
+
+
+@dataclass(frozen=True)
+class Output:
+    dir: str = param("out", doc="output folder (overridden by --out)")
+    particles: bool = param(True, doc="write OUT/particles/frame_NNNNN.vtu per frame")
+
+
+# --------------------------------------------------------------------------- materials
+@dataclass(frozen=True)
+class Material:
+    name: str = param(doc="name that bodies refer to")
+    kind: str = param("fluid", doc="what the material is", choices=("fluid",))
+    density: float = param(1000.0, unit="kg/m^3", doc="rest density rho0",
+                           lo=0.0, hi=1e6, lo_open=True)
+    kinematic_viscosity: float = param(1e-6, unit="m^2/s",
+                                       doc="nu; Eq. (7) uses mu = rho0 * nu", lo=0.0, hi=100.0)
+
+
+@dataclass(frozen=True)
+class Body:
+    name: str = param(doc="body name (used for output and messages)")
+    material: str = param(doc="name of a [[materials]] entry")
+    shape: str = param(doc="geometry", choices=("box", "sphere", "mesh"))
+    lower: Optional[Vec3] = param(None, unit="m", doc="box: lower corner")
+    upper: Optional[Vec3] = param(None, unit="m", doc="box: upper corner")
+    center: Optional[Vec3] = param(None, unit="m", doc="sphere: centre")
+    radius: Optional[float] = param(None, unit="m", doc="sphere: radius", lo=0.0, lo_open=True)
+    file: Optional[str] = param(None, doc="mesh: closed OBJ/STL/PLY file, relative to the scene")
+    scale: float = param(1.0, doc="mesh: uniform scale applied first", lo=0.0, lo_open=True)
+    translate: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="mesh: offset applied after scale")
+    velocity: Vec3 = param((0.0, 0.0, 0.0), unit="m/s", doc="initial velocity")
+
+
+SHAPE_KEYS = {"box": {"lower", "upper"}, "sphere": {"center", "radius"},
+              "mesh": {"file", "scale", "translate"}}
+
+
+@dataclass(frozen=True)
+class Container:
+    type: str = param("box", doc="box: closed glass box of walls; floor: a floor only, "
+                                 "the rest of the box bounds the domain", choices=("box", "floor"))
+    lower: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="inner lower corner")
+    upper: Vec3 = param((1.0, 1.0, 1.0), unit="m", doc="inner upper corner")
+    layers: int = param(2, doc="layers of Akinci boundary particles", lo=1, hi=4)
+
+
+# --------------------------------------------------------------------------- physics
+@dataclass(frozen=True)
+class Pressure:
+    """WCSPH pressure, paper Eq. (6), with the EOS of the paper or Tait's."""
+
+    model: str = param("wcsph", doc="pressure solver", choices=("wcsph",))
+    eos: str = param("linear", doc="linear: P = k (rho - rho0) (paper); "
+                                   "tait: P = B ((rho/rho0)^gamma - 1)",
+                     choices=("linear", "tait"))
+    speed_of_sound: Optional[float] = param(
+        None, unit="m/s", doc="c; default speed_factor * expected_max_speed",
+        lo=0.0, lo_open=True)
+    stiffness: Optional[float] = param(
+        None, unit="m^2/s^2", doc="linear EOS k (= c^2); excludes speed_of_sound",
+        lo=0.0, lo_open=True)
+    expected_max_speed: Optional[float] = param(
+        None, unit="m/s", doc="default: max(sqrt(2 g h_fluid), initial and inflow speeds)",
+        lo=0.0, lo_open=True)
+    speed_factor: float = param(10.0, doc="c = speed_factor * expected_max_speed "
+                                          "(10 keeps density errors near 1%)", lo=1.0, hi=1000.0)
+    tait_exponent: float = param(7.0, doc="gamma of the Tait EOS", lo=1.0, hi=15.0)
+    negative_pressure: str = param(
+        "clamp", doc="clamp: P >= 0 (no tensile instability at free surfaces); allow: signed P",
+        choices=("clamp", "allow"))
+
+
+@dataclass(frozen=True)
+class Viscosity:
+    """Physical viscosity, paper Eq. (7), mu from each material's kinematic viscosity."""
+
+    model: str = param("paper_eq7", doc="viscosity model", choices=("paper_eq7",))
+
+
+@dataclass(frozen=True)
+class ArtificialViscosity:
+    """Monaghan (1992) artificial viscosity, for shocks and WCSPH noise."""
+
+    model: str = param("monaghan1992", doc="artificial viscosity model",
+                       choices=("monaghan1992",))
+    alpha: float = param(0.02, doc="alpha; effective nu = alpha h c / 10", lo=0.0, hi=2.0)
+
+
+@dataclass(frozen=True)
+class Physics:
+    pressure: Optional[Pressure] = param(None, doc="[physics.pressure]: WCSPH pressure")
+    viscosity: Optional[Viscosity] = param(None, doc="[physics.viscosity]: Eq. (7)")
+    artificial_viscosity: Optional[ArtificialViscosity] = param(
+        None, doc="[physics.artificial_viscosity]")
+
+
+@dataclass(frozen=True)
+class Scene:
+    simulation: Simulation = section(Simulation)
+    output: Output = section(Output)
+    container: Container = section(Container)
+    materials: Tuple[Material, ...] = param(default_factory=tuple, doc="[[materials]]")
+    bodies: Tuple[Body, ...] = param(default_factory=tuple, doc="[[bodies]]")
+    physics: Physics = section(Physics)

@@ -1,0 +1,227 @@
+"""The clock: frame schedule, the step loop, timers, health checks and the run record.
+
+``OUT/run.json`` is rewritten (atomically) after every frame, so a run that stops for any
+reason leaves a record of what it did: versions, thread count, steps, time-step
+statistics, seconds per pass and per-frame health:
+
+* ``max_speed`` [m/s];
+* ``density_error_mean`` / ``density_error_max``: compression ``max(rho/rho0 - 1, 0)`` over
+  the moving particles, mean and max (free-surface particles, whose kernel support is
+  truncated, read below rho0 and count as 0);
+* ``nan_count``: particles with a non-finite position or velocity (a run stops at the
+  first one, so a written frame always has 0);
+* ``clamped``: particles the wall safety net put back since the previous frame;
+* ``out_of_container``: particles outside the container box (0 by construction).
+"""
+from __future__ import annotations
+
+import math
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .io.files import atomic_write_json, atomic_write_text
+from .io.frames import FrameWriter, write_dump
+from .neighbors import CellList
+from .step import Unstable, build_passes
+
+
+def frame_times(end_time: float, fps: float) -> list[float]:
+    n = int(math.floor(end_time * fps + 1e-9))
+    times = [k / fps for k in range(n + 1)]
+    if end_time - times[-1] > 1e-9 * max(1.0, end_time):
+        times.append(end_time)
+    return times
+
+
+class Simulation:
+    def __init__(self, scene, asm):
+        self.scene = scene
+        self.asm = asm
+        self.state = asm.state
+        self.kernels = asm.kernels
+        self.H = asm.H
+        self.h = asm.h
+        self.rule = scene.simulation.time_step
+        self.cells = CellList(asm.grid_lo, asm.grid_hi, asm.H)
+        self.box_lo = asm.box_lo
+        self.box_hi = asm.box_hi
+        self.walled = asm.walled
+        self.escape = scene.container.layers * asm.d
+        self.passes = build_passes(scene, asm.c, asm.nu_max)
+        self.timers = {p.name: 0.0 for p in self.passes}
+        self.start = self.index = None
+        self.v2 = self.a2 = np.empty(0)
+        self.health = np.zeros(0, dtype=np.int8)
+        self.clamped = np.zeros(0, dtype=np.int8)
+        self.clamp_count = 0
+        self.t = 0.0
+        self.dt = 0.0
+        self.dt_limit = ""
+        self.v_max = 0.0
+        self.steps = 0
+        self.t_next_frame = 0.0
+        self.dt_stats = {"min": math.inf, "max": 0.0, "sum": 0.0, "limits": {}}
+
+    @property
+    def pass_names(self):
+        return [p.name for p in self.passes]
+
+    def refresh_fields(self) -> None:
+        """Neighbours, density and pressure of the current positions (for frame 0)."""
+        for p in self.passes:
+            if p.name in ("neighbors", "density", "eos"):
+                p.run(self)
+
+    def step(self) -> None:
+        timers = self.timers
+        for p in self.passes:
+            t0 = time.perf_counter()
+            p.run(self)
+            timers[p.name] += time.perf_counter() - t0
+        if self.dt_limit == "frame":
+            self.t = self.t_next_frame  # land exactly on the frame time
+        else:
+            self.t += self.dt
+        self.steps += 1
+        st = self.dt_stats
+        st["min"] = min(st["min"], self.dt)
+        st["max"] = max(st["max"], self.dt)
+        st["sum"] += self.dt
+        st["limits"][self.dt_limit] = st["limits"].get(self.dt_limit, 0) + 1
+
+    def advance_to(self, t_end: float) -> None:
+        self.t_next_frame = t_end
+        while self.t < t_end:
+            self.step()
+
+    # -- health -------------------------------------------------------------------------
+    def frame_health(self) -> dict:
+        s = self.state
+        sl = s.moving
+        v = s.v[sl]
+        speed = np.sqrt(np.einsum("ij,ij->i", v, v)) if len(v) else np.zeros(0)
+        rho0 = s.rest_density[sl]
+        err = np.maximum(s.density[sl] / rho0 - 1.0, 0.0) if len(v) else np.zeros(0)
+        x = s.x[sl]
+        bad = ~np.all(np.isfinite(x) & np.isfinite(v), axis=1)
+        outside = np.any((x < self.box_lo - 1e-12) | (x > self.box_hi + 1e-12), axis=1)
+        rec = {
+            "time": self.t,
+            "step": self.steps,
+            "max_speed": float(speed.max()) if len(speed) else 0.0,
+            "density_error_mean": float(err.mean()) if len(err) else 0.0,
+            "density_error_max": float(err.max()) if len(err) else 0.0,
+            "nan_count": int(bad.sum()),
+            "clamped": self.clamp_count,
+            "out_of_container": int(outside.sum()),
+        }
+        self.clamp_count = 0
+        return rec
+
+
+def versions() -> dict:
+    import numba
+
+    return {"sphsolid": __version__, "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__,
+            "platform": platform.platform()}
+
+
+class Run:
+    """A simulation writing frames and ``run.json`` into ``out``."""
+
+    def __init__(self, sim: Simulation, out, scene_text: str, progress=None):
+        self.sim = sim
+        self.out = Path(out)
+        self.writer = FrameWriter(self.out) if sim.scene.output.particles else None
+        self.progress = progress
+        self.frames: list[dict] = []
+        self.status = "running"
+        self.failure = None
+        self.wall_start = time.perf_counter()
+        self.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.out / "scene.toml", scene_text)
+
+    def record(self) -> dict:
+        import numba
+
+        sim = self.sim
+        st = sim.dt_stats
+        steps = max(sim.steps, 1)
+        wall = time.perf_counter() - self.wall_start
+        n_moving = sim.state.n - sim.state.n_boundary
+        return {
+            "status": self.status,
+            "failure": self.failure,
+            "versions": versions(),
+            "threads": numba.get_num_threads(),
+            "particles": {"moving": n_moving, "walls": sim.state.n_boundary,
+                          "bodies": {b.name: b.count for b in sim.asm.bodies}},
+            "passes": sim.pass_names,
+            "seconds_per_pass": {k: round(v, 6) for k, v in sim.timers.items()},
+            "steps": sim.steps,
+            "simulated_time": sim.t,
+            "wall_seconds": wall,
+            "time_step": {"min": st["min"] if sim.steps else None, "max": st["max"],
+                          "mean": st["sum"] / steps, "limited_by": st["limits"]},
+            "speed_of_sound": sim.asm.c,
+            "frames": self.frames,
+        }
+
+    def save_record(self) -> None:
+        atomic_write_json(self.out / "run.json", self.record())
+
+    def _frame(self, k: int) -> None:
+        rec = self.sim.frame_health()
+        rec["frame"] = k
+        self.frames.append(rec)
+        if self.writer is not None:
+            self.writer.write(k, self.sim.t, self.sim.state)
+        self.save_record()
+
+    def execute(self) -> None:
+        sim = self.sim
+        times = frame_times(sim.scene.simulation.end_time, sim.scene.simulation.fps)
+        n = len(times) - 1
+        try:
+            sim.refresh_fields()
+            if self.writer is not None:
+                self.writer.write_walls(sim.state)
+            self._frame(0)
+            for k in range(1, n + 1):
+                sim.advance_to(times[k])
+                self._frame(k)
+                if self.progress:
+                    self.progress.update(k, sim.t, sim.dt, sim.steps, final=(k == n))
+        except Unstable as exc:
+            self.status = "unstable"
+            ids = exc.ids[:1000]
+            dump = self.out / "failure_dump.vtu"
+            self.failure = {"time": sim.t, "step": sim.steps + 1, "quantity": exc.quantity,
+                            "message": str(exc), "particle_ids": ids.tolist(),
+                            "dump": dump.name}
+            if len(ids):
+                write_dump(dump, sim.state, ids, str(exc))
+            self.save_record()
+            raise
+        except KeyboardInterrupt:
+            self.status = "interrupted"
+            self.save_record()
+            raise
+        self.status = "completed"
+        self.save_record()
+
+    def summary(self) -> str:
+        sim = self.sim
+        rec = self.record()
+        total = sum(sim.timers.values()) or 1.0
+        lines = [f"{sim.steps} steps, {rec['simulated_time']:.4g} s simulated in "
+                 f"{rec['wall_seconds']:.1f} s wall; passes that ran:"]
+        for name, sec in sim.timers.items():
+            lines.append(f"  {name:<22s} {sec:9.3f} s  {100 * sec / total:5.1f}%")
+        return "\n".join(lines)
+

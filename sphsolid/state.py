@@ -1,0 +1,115 @@
+"""The unified particle state (paper §3.2, Table 1): one structure of arrays for every kind.
+
+Attributes per particle, SI units:
+
+==============  =========  ====================================================
+``kind``        1          :class:`Kind` (fluid, solid, boundary)
+``body``        1          index of the body it was sampled from (-1: wall)
+``phase``       1          the paper's colour attribute C: its material's index
+``mass``        kg         m_i, calibrated so a lattice at rest has rest density
+``rest_density`` kg/m^3    rho0_i of its material
+``volume``      m^3        V_i = m_i / rho_i (walls: Akinci boundary volume)
+``x``           m          position
+``v``           m/s        velocity
+``force``       N          accumulated force of the current step
+``density``     kg/m^3     rho_i
+``pressure``    Pa         P_i
+``viscosity``   Pa s       dynamic viscosity mu_i of its material
+==============  =========  ====================================================
+
+Walls (kind boundary) are stored first, ``[0, n_boundary)``, and never move; the moving
+particles follow, so particles added later (emitters) are appended at the end. Storage
+has a capacity that grows geometrically; the public attributes are views of the first
+``n`` entries, so compiled passes see the same array types and never recompile.
+"""
+from __future__ import annotations
+
+from enum import IntEnum
+
+import numpy as np
+
+from .kernels import FLOAT
+
+
+class Kind(IntEnum):
+    FLUID = 0
+    SOLID = 1
+    BOUNDARY = 2
+
+
+#: name -> (dtype, trailing shape)
+FIELDS = {
+    "kind": (np.int8, ()),
+    "body": (np.int32, ()),
+    "phase": (np.int32, ()),
+    "mass": (FLOAT, ()),
+    "rest_density": (FLOAT, ()),
+    "volume": (FLOAT, ()),
+    "x": (FLOAT, (3,)),
+    "v": (FLOAT, (3,)),
+    "force": (FLOAT, (3,)),
+    "density": (FLOAT, ()),
+    "pressure": (FLOAT, ()),
+    "viscosity": (FLOAT, ()),
+}
+
+
+class ParticleState:
+    """Structure of arrays for all particles; see the module docstring for the fields."""
+
+    def __init__(self, n: int = 0, capacity: int | None = None):
+        cap = max(int(capacity if capacity is not None else n), 1)
+        self._buf = {k: np.zeros((cap,) + shape, dtype=dt) for k, (dt, shape) in FIELDS.items()}
+        self.n = 0
+        self.n_boundary = 0
+        self._set_views(n)
+
+    # -- storage -----------------------------------------------------------------------
+    @property
+    def capacity(self) -> int:
+        return self._buf["x"].shape[0]
+
+    def _set_views(self, n: int) -> None:
+        self.n = n
+        for k, arr in self._buf.items():
+            setattr(self, k, arr[:n])
+
+    def reserve(self, capacity: int) -> None:
+        """Grow storage to at least ``capacity`` particles, keeping the contents."""
+        if capacity <= self.capacity:
+            return
+        cap = max(capacity, int(self.capacity * 1.5) + 1)
+        for k, arr in self._buf.items():
+            new = np.zeros((cap,) + arr.shape[1:], dtype=arr.dtype)
+            new[: self.n] = arr[: self.n]
+            self._buf[k] = new
+        self._set_views(self.n)
+
+    def append(self, **fields) -> slice:
+        """Append particles; every field not given is zero. Returns the new index range."""
+        m = len(next(iter(fields.values())))
+        start = self.n
+        self.reserve(start + m)
+        self._set_views(start + m)
+        for k, val in fields.items():
+            if k not in FIELDS:
+                raise KeyError(f"unknown particle field {k!r}")
+            getattr(self, k)[start:] = val
+        return slice(start, start + m)
+
+    def permute(self, order: np.ndarray) -> None:
+        """Reorder every per-particle array by ``order`` (new[i] = old[order[i]])."""
+        order = np.asarray(order)
+        if order.shape != (self.n,):
+            raise ValueError("permutation must cover every particle")
+        for k in FIELDS:
+            arr = getattr(self, k)
+            arr[:] = arr[order]
+
+    @property
+    def moving(self) -> slice:
+        """Index range of the particles that move (fluid and solid)."""
+        return slice(self.n_boundary, self.n)
+
+    def copy_arrays(self) -> dict:
+        return {k: getattr(self, k).copy() for k in FIELDS}

@@ -1,0 +1,237 @@
+"""A step is a tuple of small named passes, built once from the scene by :func:`build_passes`.
+
+An effect the scene does not name produces no pass: the stepper never looks at the scene
+again and never branches on what is enabled. Order (physics.md §4.4): neighbours,
+density, EOS, forces (body force first, it resets the accumulator), time step, integrate.
+Each pass is timed under its name by the simulation.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .physics.artificial_viscosity_monaghan1992 import artificial_viscosity_force
+from .physics.density import DENSITY_MODELS, compute_density
+from .physics.integrator import integrate, speeds
+from .physics.pressure_wcsph import EOS_MODELS, equation_of_state, pressure_force
+from .physics.viscosity_paper import viscosity_force
+
+
+class Unstable(Exception):
+    """The run cannot go on; ``quantity`` and ``ids`` (moving-particle ids) say why."""
+
+    def __init__(self, message: str, quantity: str, ids=()):
+        super().__init__(message)
+        self.quantity = quantity
+        self.ids = np.asarray(ids, dtype=np.int64)
+
+
+class Pass:
+    name = "pass"
+
+    def run(self, sim) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def dt_limits(self, sim, v_max: float, a_max: float):
+        """(limit name, seconds) pairs this pass imposes on the next step."""
+        return ()
+
+
+class Neighbors(Pass):
+    name = "neighbors"
+
+    def run(self, sim):
+        sim.start, sim.index = sim.cells.build(sim.state.x, sim.state.n_boundary)
+
+
+class Density(Pass):
+    name = "density"
+
+    def __init__(self, model: str):
+        self.model = DENSITY_MODELS[model]
+
+    def run(self, sim):
+        s = sim.state
+        compute_density(self.model, sim.kernels.value, sim.H, s.n_boundary, s.x, s.mass,
+                        s.rest_density, s.volume, sim.start, sim.index, s.density)
+
+
+class EquationOfState(Pass):
+    name = "eos"
+
+    def __init__(self, eos: str, c: float, gamma: float, clamp: bool):
+        self.eos = EOS_MODELS[eos]
+        self.c2 = c * c
+        self.gamma = float(gamma)
+        self.clamp = bool(clamp)
+
+    def run(self, sim):
+        s = sim.state
+        equation_of_state(self.eos, self.c2, self.gamma, self.clamp, s.n_boundary, s.density,
+                          s.rest_density, s.pressure)
+
+
+class BodyForce(Pass):
+    """Resets the force accumulator to ``m g(t)``; g(t) ramps up over ``ramp`` seconds."""
+
+    name = "body_force"
+
+    def __init__(self, gravity, ramp: float):
+        self.g0 = np.asarray(gravity, dtype=np.float64)
+        self.ramp = float(ramp)
+
+    def gravity(self, t: float) -> np.ndarray:
+        if self.ramp > 0.0 and t < self.ramp:
+            # PySPH hydrostatic_tank damping ramp (physics.md §9.1)
+            return self.g0 * 0.5 * (math.sin((-0.5 + t / self.ramp) * math.pi) + 1.0)
+        return self.g0
+
+    def run(self, sim):
+        s = sim.state
+        nb = s.n_boundary
+        s.force[nb:] = s.mass[nb:, None] * self.gravity(sim.t)[None, :]
+
+    def dt_limits(self, sim, v_max, a_max):
+        if a_max > 0.0:
+            return (("force", sim.rule.force_factor * math.sqrt(sim.h / a_max)),)
+        return ()
+
+
+class PressureForce(Pass):
+    name = "pressure"
+
+    def __init__(self, c: float):
+        self.c = float(c)
+
+    def run(self, sim):
+        s = sim.state
+        pressure_force(sim.kernels.gradient, sim.H, s.n_boundary, s.x, s.volume, s.pressure,
+                       sim.start, sim.index, s.force)
+
+    def dt_limits(self, sim, v_max, a_max):
+        return (("acoustic_cfl", sim.rule.cfl * sim.h / (self.c + v_max)),)
+
+
+class Viscosity(Pass):
+    name = "viscosity"
+
+    def __init__(self, nu_max: float):
+        self.nu_max = float(nu_max)
+
+    def run(self, sim):
+        s = sim.state
+        viscosity_force(sim.kernels.laplacian, sim.kernels.gradient, sim.H, s.n_boundary, s.x,
+                        s.v, s.volume, s.viscosity, sim.start, sim.index, s.force)
+
+    def dt_limits(self, sim, v_max, a_max):
+        if self.nu_max > 0.0:
+            return (("viscous", sim.rule.viscous_factor * sim.h * sim.h / self.nu_max),)
+        return ()
+
+
+class ArtificialViscosity(Pass):
+    name = "artificial_viscosity"
+
+    def __init__(self, alpha: float, c: float):
+        self.alpha = float(alpha)
+        self.c = float(c)
+
+    def run(self, sim):
+        s = sim.state
+        artificial_viscosity_force(sim.kernels.gradient, sim.H, self.alpha, self.c, s.n_boundary,
+                                   s.x, s.v, s.mass, s.density, s.rest_density, s.volume,
+                                   sim.start, sim.index, s.force)
+
+    def dt_limits(self, sim, v_max, a_max):
+        # effective nu = alpha h c / 10 (physics.md §4.2) under the viscous limit
+        nu = self.alpha * sim.h * self.c / 10.0
+        if nu > 0.0:
+            return (("viscous", sim.rule.viscous_factor * sim.h * sim.h / nu),)
+        return ()
+
+
+class TimeStep(Pass):
+    """dt = min over every pass's limit, the rule's cap and the time left to the next frame."""
+
+    name = "time_step"
+
+    def __init__(self, passes):
+        self.passes = tuple(passes)
+
+    def run(self, sim):
+        s = sim.state
+        m = s.n - s.n_boundary
+        if sim.v2.shape[0] != m:
+            sim.v2 = np.empty(m)
+            sim.a2 = np.empty(m)
+        speeds(s.n_boundary, s.v, s.force, s.mass, sim.v2, sim.a2)
+        v_max = math.sqrt(float(sim.v2.max())) if m else 0.0
+        a_max = math.sqrt(float(sim.a2.max())) if m else 0.0
+        if not (math.isfinite(v_max) and math.isfinite(a_max)):
+            bad = np.nonzero(~np.isfinite(sim.v2) | ~np.isfinite(sim.a2))[0]
+            raise Unstable("velocity or acceleration is not finite", "acceleration", bad)
+        dt, which = sim.rule.max, "max"
+        for p in self.passes:
+            for name, value in p.dt_limits(sim, v_max, a_max):
+                if value < dt:
+                    dt, which = value, name
+        if dt < sim.rule.min:
+            fast = np.argsort(-sim.a2)[:10]
+            raise Unstable(f"time step {dt:.3e} s ({which} limit) fell below "
+                           f"simulation.time_step.min = {sim.rule.min:.1e} s "
+                           f"(max speed {v_max:.3g} m/s, max acceleration {a_max:.3g} m/s^2)",
+                           "time_step", fast)
+        left = sim.t_next_frame - sim.t
+        if dt >= left:
+            dt, which = left, "frame"
+        elif dt > 0.5 * left:
+            dt = 0.5 * left  # two even steps instead of one full step and a sliver
+        sim.dt = dt
+        sim.dt_limit = which
+        sim.v_max = v_max
+
+
+class Integrate(Pass):
+    name = "integrate"
+
+    def run(self, sim):
+        s = sim.state
+        m = s.n - s.n_boundary
+        if sim.health.shape[0] != m:
+            sim.health = np.zeros(m, dtype=np.int8)
+            sim.clamped = np.zeros(m, dtype=np.int8)
+        integrate(sim.dt, s.n_boundary, s.x, s.v, s.force, s.mass, sim.box_lo, sim.box_hi,
+                  sim.walled, sim.escape, sim.health, sim.clamped)
+        if sim.health.any():
+            bad = np.nonzero(sim.health)[0]
+            codes = sim.health[bad]
+            if np.any(codes == 1):
+                ids = bad[codes == 1]
+                raise Unstable("position or velocity is not finite", "velocity", ids)
+            raise Unstable("particles went through a wall and left the container", "position", bad)
+        sim.clamp_count += int(sim.clamped.sum())
+
+
+def build_passes(scene, c: float | None, nu_max: float):
+    """The step for this scene: only the passes its effects call for."""
+    ph = scene.physics
+    sim = scene.simulation
+    forces: list[Pass] = [BodyForce(sim.gravity, sim.gravity_ramp)]
+    pre: list[Pass] = [Neighbors()]
+    needs_density = ph.pressure is not None or ph.viscosity is not None \
+        or ph.artificial_viscosity is not None
+    if needs_density:
+        pre.append(Density(sim.density_model))
+    if ph.pressure is not None:
+        pre.append(EquationOfState(ph.pressure.eos, c, ph.pressure.tait_exponent,
+                                   ph.pressure.negative_pressure == "clamp"))
+        forces.append(PressureForce(c))
+    if ph.viscosity is not None:
+        forces.append(Viscosity(nu_max))
+    if ph.artificial_viscosity is not None:
+        if c is None:
+            raise ValueError("artificial viscosity needs the speed of sound of [physics.pressure]")
+        forces.append(ArtificialViscosity(ph.artificial_viscosity.alpha, c))
+    steps = pre + forces
+    return tuple(steps + [TimeStep(steps), Integrate()])
