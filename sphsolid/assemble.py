@@ -92,11 +92,47 @@ def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float):
     return pr.speed_factor * v, f"{pr.speed_factor:g} x {v:.3g} m/s ({src})", v
 
 
+def available_memory() -> int:
+    """Physical memory of this machine [bytes]."""
+    import os
+
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 1 << 62
+
+
+def estimate_particles(scene) -> int:
+    """Particle count from the shapes' volumes and the wall shell, before any sampling."""
+    d = scene.simulation.particle_spacing
+    total = 0.0
+    for b in scene.bodies:
+        if b.shape == "box":
+            total += np.prod(np.subtract(b.upper, b.lower)) / d ** 3
+        elif b.shape == "sphere":
+            total += 4.0 / 3.0 * math.pi * b.radius ** 3 / d ** 3
+    c = scene.container
+    n = np.subtract(c.upper, c.lower) / d
+    total += np.prod(n + 2 * c.layers) - np.prod(n)
+    return int(total)
+
+
+def check_memory(scene, file="") -> None:
+    """Refuse, before allocating, a scene that would not fit in 80% of this machine's memory."""
+    need = estimate_particles(scene) * (BYTES_PER_PARTICLE + 45 * BYTES_PER_NEIGHBOR)
+    have = available_memory()
+    if need > 0.8 * have:
+        raise SceneError(file, "simulation.particle_spacing",
+                         f"the scene needs ~{need / 2 ** 30:.1f} GiB, more than 80% of the "
+                         f"{have / 2 ** 30:.1f} GiB this machine has; use a larger spacing")
+
+
 def assemble(scene, file="") -> Assembly:
     """Sample bodies and walls, calibrate masses and wall volumes, derive c and limits.
 
     Raises SceneError (with ``file``) for geometry that cannot be used.
     """
+    check_memory(scene, file)
     sim = scene.simulation
     d = sim.particle_spacing
     H = sim.support_ratio * d

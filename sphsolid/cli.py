@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import shutil
 import signal
 import sys
@@ -46,13 +45,6 @@ def _set_threads(n: int) -> None:
 
     n = n or numba.config.NUMBA_NUM_THREADS
     numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
-
-
-def _available_memory() -> int:
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (ValueError, OSError, AttributeError):
-        return 1 << 62
 
 
 def _limits_at_start(scene, asm):
@@ -130,11 +122,6 @@ def cmd_run(args) -> int:
     from .step import Unstable
 
     scene, asm = _load(args)
-    need, have = asm.memory_bytes(), _available_memory()
-    if need > 0.8 * have:
-        _err(f"{args.scene}: the scene needs ~{need / 2 ** 30:.1f} GiB, more than 80% of the "
-             f"{have / 2 ** 30:.1f} GiB this machine has; use a larger particle_spacing")
-        return EXIT_SCENE
     _set_threads(args.threads if args.threads is not None else scene.simulation.threads)
     out = Path(args.out or scene.output.dir)
     try:

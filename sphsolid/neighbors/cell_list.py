@@ -133,8 +133,9 @@ class CellList:
         self.H = float(H)
         self.lo = lo.copy()
         extent = hi - lo
-        dims = np.maximum(np.floor(extent / self.H).astype(np.int64), 1)
-        # cells at least H wide: floor() above guarantees extent/dims >= H
+        # cells strictly wider than H (by 1e-9 relative): with cells exactly H wide, rounding
+        # in floor((x - lo) / cell) can put a pair just under H apart two cells apart
+        dims = np.maximum(np.floor(extent / (self.H * (1.0 + 1e-9))).astype(np.int64), 1)
         self.cell_size = float(np.min(extent / dims))
         self.dims = dims
         self.ncells = int(np.prod(dims))

@@ -1,0 +1,272 @@
+"""Cell-list neighbour search against the brute-force oracle (exact CSR equality).
+
+Contract (sphsolid/neighbors/__init__.py): for query particles i in [first, n) the
+neighbours are ``index[start[i - first]:start[i - first + 1]]``: every j in [0, n) with
+``|x_i - x_j| < H`` (strictly), self included, in ascending index order.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from sphsolid.neighbors import CellList, brute_force_neighbors
+
+H = 0.04
+LO = np.array([0.0, 0.0, 0.0])
+HI = np.array([0.4, 0.32, 0.28])   # not a multiple of H in every axis on purpose: 10 x 8 x 7 cells
+
+
+def copy_csr(res):
+    """CellList.build returns views of reusable buffers: copy before the next build."""
+    start, index = res
+    return np.array(start, copy=True), np.array(index, copy=True)
+
+
+def check_contract(x, H, first, start, index):
+    """The oracle's own contract, checked directly on a few particles (keeps the oracle honest)."""
+    n = len(x)
+    assert start.shape == (n - first + 1,)
+    assert start[0] == 0 and start[-1] == len(index)
+    assert np.all(np.diff(start) >= 1)  # self is always a neighbour
+    rng = np.random.default_rng(0)
+    for i in rng.choice(np.arange(first, n), size=min(25, n - first), replace=False):
+        nb = index[start[i - first]:start[i - first + 1]]
+        assert np.all(np.diff(nb) > 0)  # ascending, no duplicates
+        assert i in nb
+        r2 = np.sum((x - x[i]) ** 2, axis=1)
+        np.testing.assert_array_equal(nb, np.nonzero(r2 < H * H)[0])
+
+
+def assert_same(x, H, first=0, cl=None):
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if cl is None:
+        cl = CellList(LO, HI, H)
+    start, index = copy_csr(cl.build(x, first))
+    bs, bi = brute_force_neighbors(x, H, first)
+    check_contract(x, H, first, bs, bi)
+    np.testing.assert_array_equal(start, bs)
+    np.testing.assert_array_equal(index, bi)
+    assert index.dtype == bi.dtype
+    return start, index
+
+
+def uniform_points(n, seed, lo=LO, hi=HI):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(lo, hi, size=(n, 3))
+
+
+def clustered_points(seed):
+    rng = np.random.default_rng(seed)
+    centers = rng.uniform(LO + 2 * H, HI - 2 * H, size=(4, 3))
+    pts = [c + rng.normal(scale=s, size=(300, 3)) for c, s in zip(centers, (0.2 * H, 0.5 * H, H, 0.05 * H))]
+    pts = np.clip(np.concatenate(pts), LO, HI - 1e-12)
+    return pts
+
+
+def lattice_points(spacing, lo=LO, hi=HI):
+    axes = [np.arange(a, b - 1e-12, spacing) for a, b in zip(lo, hi)]
+    g = np.meshgrid(*axes, indexing="ij")
+    return np.stack([a.ravel() for a in g], axis=1)
+
+
+def test_uniform_random():
+    x = uniform_points(3000, 1)
+    start, index = assert_same(x, H)
+    # sanity: a real neighbourhood, not empty lists
+    assert np.mean(np.diff(start)) > 3
+
+
+def test_uniform_random_dense_and_sparse():
+    assert_same(uniform_points(50, 2), H)
+    assert_same(uniform_points(6000, 3), H)
+
+
+def test_clustered():
+    x = clustered_points(4)
+    start, _ = assert_same(x, H)
+    assert np.max(np.diff(start)) > 200  # the tight clusters really are dense
+
+
+# Binary-exact geometry for the face tests: H and the lattice spacings are powers of two, so
+# every coordinate, difference and squared distance below is exact and a pair at distance H
+# really is at distance H (with decimal spacings rounding moves such pairs to either side).
+HB = 2.0 ** -4                               # 0.0625 m
+LOB = np.array([0.0, 0.0, 0.0])
+HIB = np.array([8, 6, 5]) * HB               # 8 x 6 x 5 cells of exactly HB
+
+
+def exact_lattice(spacing):
+    k = [np.arange(int(round((b - a) / spacing))) for a, b in zip(LOB, HIB)]
+    g = np.meshgrid(*k, indexing="ij")
+    return LOB + np.stack([a.ravel() for a in g], axis=1) * spacing
+
+
+def test_points_on_cell_faces_spacing_H():
+    """Lattice of spacing exactly H aligned with lo: every point lies on a cell face, and the
+    6 axis neighbours at distance exactly H must be excluded (strict <)."""
+    x = exact_lattice(HB)
+    cl = CellList(LOB, HIB, HB)
+    # cells are made 1e-9 wider than H (the fix for pairs just under H), so the lattice
+    # planes sit a hair inside each cell: the strict-< decisions below must still be exact
+    assert cl.cell_size > HB
+    start, index = assert_same(x, HB, cl=cl)
+    # with |x_i - x_j| = H excluded and the next sites at sqrt(2) H, each point sees only itself
+    np.testing.assert_array_equal(np.diff(start), 1)
+    np.testing.assert_array_equal(index, np.arange(len(x)))
+    # and a hair above H every axis neighbour is found
+    start2, _ = assert_same(x, HB * (1 + 1e-12), cl=CellList(LOB, HIB, HB * (1 + 1e-12)))
+    assert np.max(np.diff(start2)) == 7
+
+
+def test_points_on_cell_faces_spacing_half_H():
+    x = exact_lattice(0.5 * HB)
+    start, index = assert_same(x, HB, cl=CellList(LOB, HIB, HB))
+    # interior site: itself, 6 at H/2, 12 at H/sqrt(2), 8 at sqrt(3) H/2 (< H); 2 steps = H excluded
+    assert np.max(np.diff(start)) == 27
+
+
+def test_points_on_cell_faces_decimal_spacing():
+    """The same with decimal spacings (H = 0.04 m): pairs near distance H land on either side
+    by rounding, and the cell list must decide each exactly as the brute force does."""
+    assert_same(lattice_points(H), H)
+    assert_same(lattice_points(0.5 * H), H)
+    assert_same(lattice_points(0.5 * H) + 1e-17, H)
+
+
+def test_points_on_cell_faces_shifted_order():
+    """Same lattice, shuffled order: neighbour lists are still in ascending index order."""
+    x = exact_lattice(0.5 * HB)
+    x = x[np.random.default_rng(5).permutation(len(x))]
+    assert_same(x, HB, cl=CellList(LOB, HIB, HB))
+
+
+def test_points_on_upper_faces_and_outside_grid():
+    """Points exactly on hi, and points beyond lo/hi (put in the nearest edge cell): clamping
+    is monotone and moves no pair of cells further apart, so the search stays exact."""
+    k = [np.arange(int(round((b - a) / HB)) + 1) for a, b in zip(LOB, HIB)]   # includes hi
+    g = np.meshgrid(*k, indexing="ij")
+    x = LOB + np.stack([a.ravel() for a in g], axis=1) * (0.5 * HB)
+    x = np.concatenate([x, exact_lattice(0.5 * HB)])
+    cl = CellList(LOB, HIB, HB)
+    assert_same(x, HB, cl=cl)
+    rng = np.random.default_rng(17)
+    y = rng.uniform(LOB - 1.5 * HB, HIB + 1.5 * HB, size=(3000, 3))
+    assert_same(y, HB, cl=cl)
+
+
+def test_pair_just_below_H_across_cell_boundary():
+    """Two points 0.09999999999999998 m apart (< H = 0.1 m) on a grid whose cells are exactly
+    H wide: (x - lo) * inv_cell rounds 0.8999999999999999 * 10.0 up to 9.0, so the points land
+    in cells 7 and 9 and the 27-cell stencil misses the pair, which the brute force finds.
+    (Package bug, reported: cells exactly H wide leave no room for rounding.)"""
+    Hs = 0.1
+    cl = CellList([0.0, 0.0, 0.0], [1.0, 0.3, 0.3], Hs)
+    x = np.array([[0.7999999999999999, 0.15, 0.15], [0.8999999999999999, 0.15, 0.15]])
+    assert np.sum((x[0] - x[1]) ** 2) < Hs * Hs
+    assert_same(x, Hs, cl=cl)
+
+
+def test_coincident_points():
+    rng = np.random.default_rng(6)
+    base = uniform_points(40, 7)
+    x = base[rng.integers(0, len(base), size=1200)]   # ~30 copies of each point
+    x = np.concatenate([x, np.repeat(x[:1], 200, axis=0)])  # and one heavily stacked point
+    start, _ = assert_same(x, H)
+    assert np.max(np.diff(start)) > 200
+
+
+def test_first_greater_than_zero():
+    """Walls first: queries only for i >= first, but walls are still found as neighbours."""
+    walls = lattice_points(0.5 * H, LO, np.array([0.4, 0.32, 0.04]))
+    fluid = uniform_points(1500, 8, np.array([0.0, 0.0, 0.01]), HI)
+    x = np.concatenate([walls, fluid])
+    first = len(walls)
+    start, index = assert_same(x, H, first)
+    assert len(start) == len(fluid) + 1
+    assert np.any(index < first)  # some fluid particles see walls
+    # first == n - 1 and first == n (no queries at all)
+    assert_same(x, H, len(x) - 1)
+    s, i = copy_csr(CellList(LO, HI, H).build(np.ascontiguousarray(x), len(x)))
+    np.testing.assert_array_equal(s, [0])
+    assert len(i) == 0
+
+
+def test_around():
+    x = clustered_points(9) * 3.0 - 0.5   # points well outside [LO, HI], some negative
+    cl = CellList.around(x, H)
+    assert np.all(cl.lo <= x.min(axis=0))
+    assert cl.cell_size >= H
+    assert_same(x, H, cl=cl)
+    assert_same(x, H, first=100, cl=cl)
+
+
+def test_around_non_cubic_extent():
+    """A flat, elongated cloud: per-axis cell counts differ widely."""
+    rng = np.random.default_rng(10)
+    x = rng.uniform([0, 0, 0], [1.0, 0.13, 0.05], size=(2500, 3))
+    cl = CellList.around(x, H)
+    assert cl.cell_size >= H
+    assert_same(x, H, cl=cl)
+
+
+def test_rebuild_reuses_buffers():
+    cl = CellList(LO, HI, H)
+    a = uniform_points(2000, 11)
+    b = clustered_points(12)              # different n and a much longer index array
+    c = uniform_points(2000, 13)          # same n as a: the buffers are kept, not reallocated
+    d = a[:500]                           # fewer particles: stale tail must not leak in
+    ra = assert_same(a, H, cl=cl)
+    assert_same(b, H, cl=cl)
+    assert_same(c, H, cl=cl)
+    assert_same(d, H, cl=cl)
+    ra2 = assert_same(a, H, cl=cl)
+    np.testing.assert_array_equal(ra[0], ra2[0])
+    np.testing.assert_array_equal(ra[1], ra2[1])
+    # moving the same particles and rebuilding (the simulation's use)
+    moved = a + np.random.default_rng(14).normal(scale=0.1 * H, size=a.shape)
+    moved = np.clip(moved, LO, HI - 1e-12)
+    assert_same(moved, H, cl=cl)
+    # first changes between builds on the same object
+    assert_same(moved, H, first=300, cl=cl)
+    assert_same(moved, H, first=0, cl=cl)
+
+
+@pytest.fixture
+def restore_threads():
+    n = numba.get_num_threads()
+    yield
+    numba.set_num_threads(n)
+
+
+def _thread_comparison():
+    x = np.ascontiguousarray(np.concatenate([uniform_points(3000, 15), clustered_points(16)]))
+    results = []
+    for nt in (1, 2, 1):
+        numba.set_num_threads(nt)
+        assert numba.get_num_threads() == nt
+        results.append(copy_csr(CellList(LO, HI, H).build(x, 50)))
+    for s, i in results[1:]:
+        np.testing.assert_array_equal(s, results[0][0])
+        np.testing.assert_array_equal(i, results[0][1])
+    bs, bi = brute_force_neighbors(x, H, 50)
+    np.testing.assert_array_equal(results[0][0], bs)
+    np.testing.assert_array_equal(results[0][1], bi)
+
+
+def test_thread_count_independent(restore_threads):
+    if numba.config.NUMBA_NUM_THREADS >= 2:
+        _thread_comparison()
+        return
+    # a one-core machine: numba caps threads at NUMBA_NUM_THREADS (the core count), so run
+    # the same comparison in a child process that is allowed 2 threads
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_NUM_THREADS="2")
+    code = ("import sys; sys.path.insert(0, %r); import test_neighbors as t; "
+            "t._thread_comparison()" % os.path.dirname(__file__))
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr

@@ -1,0 +1,375 @@
+"""Bad scene input through the command line: exit codes and one-line messages.
+
+Every invalid scene must give exit code 3 (EXIT_SCENE) and one line on stderr that names
+the scene file and the key at fault, with no traceback. The runs are in-process through
+``sphsolid.cli.main`` (captured with capsys), plus one real subprocess.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import textwrap
+
+import numba
+import pytest
+
+from sphsolid import cli
+from sphsolid.cli import EXIT_OK, EXIT_OUTPUT, EXIT_SCENE, main
+
+MATERIAL = """
+[[materials]]
+name = "water"
+density = 1000.0
+"""
+
+BODY = """
+[[bodies]]
+name = "block"
+material = "water"
+shape = "box"
+lower = [0.0, 0.0, 0.0]
+upper = [0.06, 0.06, 0.06]
+"""
+
+SIMULATION = """
+[simulation]
+end_time = 0.01
+fps = 100
+particle_spacing = 0.02
+"""
+
+CONTAINER = """
+[container]
+type = "box"
+lower = [0.0, 0.0, 0.0]
+upper = [0.1, 0.1, 0.1]
+"""
+
+PRESSURE = """
+[physics.pressure]
+"""
+
+
+def scene_text(simulation=SIMULATION, container=CONTAINER, materials=MATERIAL, bodies=BODY,
+               pressure=PRESSURE, extra=""):
+    return "\n".join(textwrap.dedent(s) for s in (simulation, container, materials, bodies,
+                                                    pressure, extra))
+
+
+@pytest.fixture
+def write(tmp_path):
+    def _write(text, name="scene.toml"):
+        p = tmp_path / name
+        p.write_text(text, encoding="utf-8")
+        return p
+    return _write
+
+
+def run_cli(capsys, *argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def assert_scene_error(capsys, path, key, *fragments, argv=()):
+    """validate -> exit 3, one stderr line naming the file and ``key``; returns the line."""
+    rc, out, err = run_cli(capsys, "validate", path, *argv)
+    assert rc == EXIT_SCENE, (rc, out, err)
+    assert err.endswith("\n") and err.count("\n") == 1, f"not one line: {err!r}"
+    line = err.rstrip("\n")
+    assert line.startswith("sphsolid: error: "), line
+    assert str(path) in line, line
+    if key is not None:
+        assert f": {key}: " in line, line
+    for frag in fragments:
+        assert frag in line, line
+    assert "Traceback" not in err
+    assert "valid" not in out  # nothing of the validate report was printed
+    return line
+
+
+# --------------------------------------------------------------------------- the valid scene
+def test_valid_scene_validates(write, capsys):
+    path = write(scene_text())
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == EXIT_OK, err
+    assert err == ""
+    assert f"{path}: valid" in out
+    assert re.search(r"speed of sound\s+c = [0-9.]+ m/s", out), out
+    assert re.search(r"time step\s+~[0-9.e+-]+ s, set by the \w+ limit", out), out
+
+
+def _moving_count(out):
+    m = re.search(r"particles\s+(\d+) moving", out)
+    assert m, out
+    return int(m.group(1))
+
+
+def test_set_particle_spacing_changes_count(write, capsys):
+    path = write(scene_text())
+    rc, out, _ = run_cli(capsys, "validate", path)
+    assert rc == EXIT_OK
+    n_coarse = _moving_count(out)
+    rc, out, _ = run_cli(capsys, "validate", path, "--set", "simulation.particle_spacing=0.01")
+    assert rc == EXIT_OK
+    n_fine = _moving_count(out)
+    assert "d = 0.01 m" in out
+    # a 0.06 m cube: 3^3 sites at d = 0.02, 6^3 at d = 0.01
+    assert (n_coarse, n_fine) == (27, 216)
+
+
+def test_keys_lists_particle_spacing(capsys):
+    rc, out, err = run_cli(capsys, "keys")
+    assert rc == EXIT_OK and err == ""
+    lines = out.splitlines()
+    assert any(l.startswith("simulation.particle_spacing [m]") for l in lines), out
+    assert any(l.startswith("materials[].density [kg/m^3]") for l in lines), out
+
+
+def test_usage_error_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["frobnicate"])
+    assert exc.value.code == cli.EXIT_USAGE
+
+
+# --------------------------------------------------------------------------- bad keys and values
+def test_unknown_top_level_key(write, capsys):
+    path = write(scene_text(extra='[outptu]\ndir = "x"\n'))
+    assert_scene_error(capsys, path, "outptu", "unknown key", "did you mean 'output'")
+
+
+def test_unknown_top_level_scalar_key(write, capsys):
+    path = write("colour = 3\n" + scene_text())
+    assert_scene_error(capsys, path, "colour", "unknown key")
+
+
+def test_misspelled_nested_key(write, capsys):
+    sim = SIMULATION.replace("particle_spacing", "partical_spacing")
+    path = write(scene_text(simulation=sim))
+    assert_scene_error(capsys, path, "simulation.partical_spacing", "unknown key",
+                       "did you mean 'particle_spacing'")
+
+
+def test_misspelled_key_in_array_of_tables(write, capsys):
+    path = write(scene_text(materials=MATERIAL.replace("density", "densty")))
+    assert_scene_error(capsys, path, r"materials[0].densty", "did you mean 'density'")
+
+
+def test_wrong_type(write, capsys):
+    sim = SIMULATION.replace("end_time = 0.01", 'end_time = "0.01"')
+    path = write(scene_text(simulation=sim))
+    assert_scene_error(capsys, path, "simulation.end_time", "expected a number")
+
+
+def test_wrong_vector_length(write, capsys):
+    path = write(scene_text(bodies=BODY.replace("upper = [0.06, 0.06, 0.06]", "upper = [0.06, 0.06]")))
+    assert_scene_error(capsys, path, "bodies[0].upper", "expected a list of 3")
+
+
+def test_negative_density(write, capsys):
+    path = write(scene_text(materials=MATERIAL.replace("1000.0", "-1000.0")))
+    assert_scene_error(capsys, path, "materials[0].density", "must be > 0", "-1000")
+
+
+def test_out_of_range_number(write, capsys):
+    path = write(scene_text(extra="[simulation.time_step]\ncfl = 1.5\n"))
+    assert_scene_error(capsys, path, "simulation.time_step.cfl", "must be <= 1")
+
+
+def test_bad_choice(write, capsys):
+    path = write(scene_text(simulation=SIMULATION + 'kernel = "cubix"\n'))
+    assert_scene_error(capsys, path, "simulation.kernel", "'cubix'", "did you mean 'cubic'")
+
+
+def test_missing_required_key(write, capsys):
+    path = write(scene_text(bodies=BODY.replace('material = "water"\n', "")))
+    assert_scene_error(capsys, path, "bodies[0].material", "missing required key")
+
+
+def test_unknown_material(write, capsys):
+    path = write(scene_text(bodies=BODY.replace('material = "water"', 'material = "watr"')))
+    assert_scene_error(capsys, path, "bodies[0].material", "unknown material 'watr'",
+                       "did you mean 'water'")
+
+
+def test_broken_toml(write, capsys):
+    # "particle_spacing 0.02": the '=' is missing (line 5 of the file)
+    sim = SIMULATION.replace("particle_spacing = 0.02", "particle_spacing 0.02")
+    path = write(scene_text(simulation=sim))
+    assert path.read_text().splitlines()[4] == "particle_spacing 0.02"
+    assert_scene_error(capsys, path, None, "not valid TOML", "line 5")
+
+
+def test_missing_scene_file(tmp_path, capsys):
+    path = tmp_path / "absent.toml"
+    rc, _, err = run_cli(capsys, "validate", path)
+    assert rc == EXIT_SCENE
+    assert err.count("\n") == 1 and str(path) in err and "no such scene file" in err
+
+
+def test_set_bad_key(write, capsys):
+    path = write(scene_text())
+    assert_scene_error(capsys, path, "simulation.ned_time", "unknown key", "did you mean 'end_time'",
+                       argv=("--set", "simulation.ned_time=1"))
+
+
+def test_set_bad_value(write, capsys):
+    path = write(scene_text())
+    assert_scene_error(capsys, path, "simulation.fps", "must be > 0",
+                       argv=("--set", "simulation.fps=-3"))
+
+
+def test_set_without_equals(write, capsys):
+    path = write(scene_text())
+    assert_scene_error(capsys, path, "--set simulation.fps", "key=value",
+                       argv=("--set", "simulation.fps"))
+
+
+# --------------------------------------------------------------------------- meshes
+def mesh_body(file):
+    return textwrap.dedent(f"""
+    [[bodies]]
+    name = "blob"
+    material = "water"
+    shape = "mesh"
+    file = "{file}"
+    """)
+
+
+CUBE_V = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)]
+# outward-wound quads of the unit cube, split into triangles (OBJ indices are 1-based)
+CUBE_QUADS = [(1, 4, 3, 2), (5, 6, 7, 8), (1, 2, 6, 5), (2, 3, 7, 6), (3, 4, 8, 7), (4, 1, 5, 8)]
+
+
+def cube_obj(scale, offset, drop_last_face=False):
+    lines = [f"v {offset + scale * x} {offset + scale * y} {offset + scale * z}" for x, y, z in CUBE_V]
+    quads = CUBE_QUADS[:-1] if drop_last_face else CUBE_QUADS
+    for a, b, c, d in quads:
+        lines += [f"f {a} {b} {c}", f"f {a} {c} {d}"]
+    return "\n".join(lines) + "\n"
+
+
+def test_valid_mesh_body_validates(write, capsys):
+    """Control for the mesh cases: a closed cube, path relative to the scene file."""
+    write(cube_obj(0.06, 0.0), "cube.obj")
+    path = write(scene_text(bodies=mesh_body("cube.obj")))
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == EXIT_OK, err
+    assert _moving_count(out) == 27
+
+
+def test_missing_mesh_file(write, capsys):
+    path = write(scene_text(bodies=mesh_body("nope.obj")))
+    assert_scene_error(capsys, path, "bodies[0].file", "nope.obj", "does not exist")
+
+
+def test_empty_mesh_file(write, capsys):
+    write("", "empty.obj")
+    path = write(scene_text(bodies=mesh_body("empty.obj")))
+    assert_scene_error(capsys, path, "bodies[0].file", "empty.obj", "is empty")
+
+
+def test_single_triangle_mesh(write, capsys):
+    write("v 0 0 0\nv 0.05 0 0\nv 0 0.05 0\nf 1 2 3\n", "tri.obj")
+    path = write(scene_text(bodies=mesh_body("tri.obj")))
+    assert_scene_error(capsys, path, "bodies[0].file", "tri.obj", "not closed")
+
+
+def test_open_box_mesh(write, capsys):
+    write(cube_obj(0.06, 0.0, drop_last_face=True), "open.obj")
+    path = write(scene_text(bodies=mesh_body("open.obj")))
+    assert_scene_error(capsys, path, "bodies[0].file", "open.obj", "not closed")
+
+
+# --------------------------------------------------------------------------- geometry
+def test_overlapping_bodies(write, capsys):
+    second = textwrap.dedent("""
+    [[bodies]]
+    name = "slab"
+    material = "water"
+    shape = "box"
+    lower = [0.04, 0.0, 0.0]
+    upper = [0.1, 0.06, 0.06]
+    """)
+    path = write(scene_text(bodies=BODY + second))
+    assert_scene_error(capsys, path, "bodies[1]", "'block'", "'slab'", "overlaps")
+
+
+def test_touching_bodies_are_fine(write, capsys):
+    """Control for the overlap case: boxes that share a face claim no common lattice site."""
+    second = textwrap.dedent("""
+    [[bodies]]
+    name = "slab"
+    material = "water"
+    shape = "box"
+    lower = [0.06, 0.0, 0.0]
+    upper = [0.1, 0.06, 0.06]
+    """)
+    path = write(scene_text(bodies=BODY + second))
+    rc, _, err = run_cli(capsys, "validate", path)
+    assert rc == EXIT_OK, err
+
+
+def test_body_outside_container(write, capsys):
+    path = write(scene_text(bodies=BODY.replace("upper = [0.06, 0.06, 0.06]",
+                                                "upper = [0.06, 0.06, 0.14]")))
+    assert_scene_error(capsys, path, "bodies[0]", "'block'", "outside the container")
+
+
+# --------------------------------------------------------------------------- a real process
+def test_subprocess_validate_no_traceback(write):
+    sim = SIMULATION.replace("particle_spacing", "partical_spacing")
+    path = write(scene_text(simulation=sim))
+    proc = subprocess.run([sys.executable, "-m", "sphsolid", "validate", str(path)],
+                          capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, PYTHONWARNINGS="ignore"))
+    assert proc.returncode == EXIT_SCENE, proc.stderr
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert str(path) in lines[0] and "simulation.partical_spacing" in lines[0]
+    assert "did you mean 'particle_spacing'" in lines[0]
+    assert proc.stdout == ""
+
+
+# --------------------------------------------------------------------------- output folder
+@pytest.fixture
+def restore_threads():
+    n = numba.get_num_threads()
+    yield
+    numba.set_num_threads(n)
+
+
+def test_run_into_folder_holding_a_run(write, tmp_path, capsys, restore_threads):
+    path = write(scene_text())
+    out = tmp_path / "out"
+    rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")
+    assert rc == EXIT_OK, err
+    run_json = out / "run.json"
+    before = run_json.read_bytes()
+    json.loads(before)  # a real run record
+    stamp = run_json.stat().st_mtime_ns
+
+    rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")
+    assert rc == EXIT_OUTPUT
+    assert err.count("\n") == 1 and "already holds a run" in err and str(out) in err
+    assert "Traceback" not in err
+    assert run_json.read_bytes() == before
+    assert run_json.stat().st_mtime_ns == stamp
+
+
+def test_scene_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
+    """A spacing that would need far more memory than the machine has: exit 3, one line."""
+    from sphsolid.cli import main
+
+    p = tmp_path / "huge.toml"
+    p.write_text(
+        "[simulation]\nparticle_spacing = 0.0001\n[container]\nupper = [1.0, 1.0, 1.0]\n"
+        "[[materials]]\nname = \"water\"\n[[bodies]]\nname = \"b\"\nmaterial = \"water\"\n"
+        "shape = \"box\"\nlower = [0, 0, 0]\nupper = [0.5, 0.5, 0.5]\n[physics.pressure]\n")
+    assert main(["validate", str(p)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "simulation.particle_spacing" in err[0] and "GiB" in err[0]
