@@ -28,11 +28,13 @@ class Lattice:
     spacing: float      # m
 
     def sites_in_box(self, lower, upper):
-        """Integer lattice indices (M, 3) of the sites inside the closed box [lower, upper]."""
+        """Integer lattice indices (M, 3) of the sites in the half-open box [lower, upper).
+
+        Half-open, so that two boxes sharing a face never claim the same sites (1e-9 d of
+        slack absorbs rounding in the corner coordinates)."""
         d = self.spacing
-        eps = 1e-9 * d
-        lo = np.ceil((np.asarray(lower) - self.origin - eps) / d - 0.5).astype(np.int64)
-        hi = np.floor((np.asarray(upper) - self.origin + eps) / d - 0.5).astype(np.int64)
+        lo = np.ceil((np.asarray(lower) - self.origin) / d - 0.5 - 1e-9).astype(np.int64)
+        hi = np.ceil((np.asarray(upper) - self.origin) / d - 0.5 - 1e-9).astype(np.int64) - 1
         if np.any(hi < lo):
             return np.zeros((0, 3), dtype=np.int64)
         axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]

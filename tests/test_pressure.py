@@ -1,0 +1,249 @@
+"""WCSPH pressure (paper Eq. (6)), the equations of state, and momentum conservation of
+every pair force (pressure, Eq. (7) viscosity, Monaghan 1992 artificial viscosity).
+
+* A linear pressure field on an interior simple-cubic lattice must give ``F_i/V_i = -grad P``
+  up to the lattice identity factor ``sum_j V (x_j - x_i)_a (grad_i W_ij)_a`` (1.020 for the
+  cubic spline with H = 2d, physics.md §2.3), which the test recomputes with numpy. The same
+  lattice shows that the paper's printed 1/2 (physics.md §1.1) would halve the gradient.
+* The EOS is checked against its formulas, its negative-pressure policy and its per-phase
+  rest density (physics.md §4.1).
+* Every pair term is antisymmetric in (i, j), so over a random cloud without walls the
+  forces sum to zero to rounding.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sphsolid.kernels import CUBIC, KERNEL_SETS, dw, lattice_sum
+from sphsolid.neighbors import brute_force_neighbors
+from sphsolid.physics.artificial_viscosity_monaghan1992 import artificial_viscosity_force
+from sphsolid.physics.pressure_wcsph import EOS_MODELS, equation_of_state, pressure_force
+from sphsolid.physics.viscosity_paper import viscosity_force
+
+
+def lattice(n: int, d: float) -> np.ndarray:
+    """n^3 simple-cubic lattice sites of spacing d, (n^3, 3)."""
+    a = (np.arange(n) + 0.5) * d
+    g = np.meshgrid(a, a, a, indexing="ij")
+    return np.ascontiguousarray(np.stack([c.ravel() for c in g], axis=1))
+
+
+def interior(x: np.ndarray, d: float, n: int, margin: int) -> np.ndarray:
+    """Indices of the sites at least ``margin`` lattice spacings from every face."""
+    k = np.rint(x / d - 0.5).astype(int)
+    return np.nonzero(np.all((k >= margin) & (k <= n - 1 - margin), axis=1))[0]
+
+
+# --------------------------------------------------------------------------- grad P on a lattice
+def identity_factor(kid: int, d: float, H: float, V: float) -> np.ndarray:
+    """``M_ab = sum_j V (x_j - x_i)_a (grad_i W_ij)_b`` over an infinite lattice (numpy)."""
+    m = int(np.ceil(H / d)) + 1
+    r = np.arange(-m, m + 1) * d
+    off = np.stack([c.ravel() for c in np.meshgrid(r, r, r, indexing="ij")], axis=1)  # x_j - x_i
+    dist = np.linalg.norm(off, axis=1)
+    M = np.zeros((3, 3))
+    for o, rr in zip(off, dist):
+        if 0.0 < rr < H:
+            grad = dw(kid, float(rr), H) / rr * (-o)  # grad_i W_ij = W'(r) x_ij / r, x_ij = -o
+            M += V * np.outer(o, grad)
+    return M
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_linear_pressure_field_gives_minus_grad_p(axis):
+    d = 0.01
+    H = 2.0 * d
+    n = 9
+    kid = KERNEL_SETS["cubic"].gradient
+    assert kid == CUBIC
+    x = lattice(n, d)
+    V = 1.0 / lattice_sum(KERNEL_SETS["cubic"].value, d, H)
+    volume = np.full(len(x), V)
+    G = np.zeros(3)
+    G[axis] = 4.0e4                      # Pa/m
+    G[(axis + 1) % 3] = -1.5e4           # a second, smaller component: the whole vector counts
+    P0 = 2.0e3                           # Pa: the constant part must not produce a force
+    pressure = P0 + x @ G
+    start, index = brute_force_neighbors(x, H, 0)
+    force = np.zeros_like(x)
+    pressure_force(kid, H, 0, x, volume, pressure, start, index, force)
+
+    inner = interior(x, d, n, margin=int(np.ceil(H / d)))
+    assert len(inner) == (n - 4) ** 3
+    f_per_v = force[inner] / volume[inner, None]
+
+    # the lattice identity: F_i / V_i = -M^T G with M the (diagonal) identity matrix of §2.5
+    M = identity_factor(kid, d, H, V)
+    np.testing.assert_allclose(M - np.diag(np.diag(M)), 0.0, atol=1e-12)
+    factor = M[0, 0]
+    np.testing.assert_allclose(np.diag(M), factor, rtol=1e-12)
+    assert factor == pytest.approx(1.020, abs=1e-3)  # physics.md §2.3, cubic H = 2d
+    np.testing.assert_allclose(f_per_v, np.broadcast_to(-factor * G, f_per_v.shape), rtol=0,
+                               atol=1e-9 * np.linalg.norm(G))
+
+    # the consistent form is -grad P within 2.5% for every interior particle
+    err = np.linalg.norm(f_per_v + G[None, :], axis=1) / np.linalg.norm(G)
+    assert err.max() < 0.025, err.max()
+
+    # the paper's printed factor 1/2 (physics.md §1.1) would give half of grad P: ~50% off.
+    # This is the deviation documented in pressure_wcsph.py: the consistent form has no 1/2.
+    err_half = np.linalg.norm(0.5 * f_per_v + G[None, :], axis=1) / np.linalg.norm(G)
+    assert np.all(np.abs(err_half - 0.5) < 0.025), err_half
+    assert err_half.min() > 0.45
+
+
+def test_constant_pressure_gives_no_interior_force():
+    d = 0.02
+    H = 2.0 * d
+    n = 8
+    x = lattice(n, d)
+    volume = np.full(len(x), 1.0 / lattice_sum(CUBIC, d, H))
+    start, index = brute_force_neighbors(x, H, 0)
+    force = np.zeros_like(x)
+    pressure_force(CUBIC, H, 0, x, volume, np.full(len(x), 7.5e3), start, index, force)
+    inner = interior(x, d, n, 2)
+    scale = 2 * 7.5e3 * volume[0] / d  # the size of a single pair term's force density
+    assert np.abs(force[inner] / volume[inner, None]).max() < 1e-9 * scale
+    # at the lattice's faces a constant pressure pushes outward (no walls here)
+    k = np.rint(x / d - 0.5).astype(int)
+    low_x = np.nonzero((k[:, 0] == 0) & np.all((k[:, 1:] >= 2) & (k[:, 1:] <= n - 3), axis=1))[0]
+    assert np.all(force[low_x, 0] < 0.0)
+
+
+# --------------------------------------------------------------------------- equation of state
+C = 12.0
+C2 = C * C
+GAMMA = 7.0
+
+
+def eos(name, density, rest_density, clamp, nb=0, gamma=GAMMA):
+    pressure = np.full(len(density), -123.0)  # a sentinel: walls [0, nb) must stay untouched
+    equation_of_state(EOS_MODELS[name], C2, gamma, clamp, nb, np.asarray(density, float),
+                      np.asarray(rest_density, float), pressure)
+    return pressure
+
+
+RHO = np.array([950.0, 990.0, 1000.0, 1003.0, 1050.0, 1200.0])
+
+
+def test_linear_eos():
+    p = eos("linear", RHO, np.full(len(RHO), 1000.0), clamp=False)
+    np.testing.assert_allclose(p, C2 * (RHO - 1000.0), rtol=1e-14, atol=1e-9)
+    assert p[0] < 0.0 and p[1] < 0.0  # signed with clamp off
+
+
+def test_tait_eos():
+    rho0 = 1000.0
+    p = eos("tait", RHO, np.full(len(RHO), rho0), clamp=False)
+    expected = rho0 * C2 / GAMMA * ((RHO / rho0) ** GAMMA - 1.0)
+    np.testing.assert_allclose(p, expected, rtol=1e-13, atol=1e-9)
+    assert p[0] < 0.0
+    # a different exponent is honoured
+    p3 = eos("tait", RHO, np.full(len(RHO), rho0), clamp=False, gamma=3.0)
+    np.testing.assert_allclose(p3, rho0 * C2 / 3.0 * ((RHO / rho0) ** 3 - 1.0), rtol=1e-13,
+                               atol=1e-9)
+    # for a small compression Tait is linear with the same c: dP/drho = c^2 at rho0
+    eps = 1e-7
+    p_small = eos("tait", [rho0 * (1 + eps)], [rho0], clamp=False)[0]
+    assert p_small == pytest.approx(C2 * rho0 * eps, rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["linear", "tait"])
+def test_negative_pressure_policy(name):
+    rho0 = np.full(len(RHO), 1000.0)
+    signed = eos(name, RHO, rho0, clamp=False)
+    clamped = eos(name, RHO, rho0, clamp=True)
+    neg = signed < 0.0
+    assert neg.sum() == 2
+    np.testing.assert_array_equal(clamped[neg], 0.0)
+    np.testing.assert_array_equal(clamped[~neg], signed[~neg])
+    assert np.all(clamped >= 0.0)
+
+
+def test_eos_skips_walls():
+    p = eos("linear", [1100.0, 1100.0, 1100.0], [0.0, 1000.0, 1000.0], clamp=True, nb=1)
+    assert p[0] == -123.0
+    np.testing.assert_allclose(p[1:], C2 * 100.0)
+
+
+def test_eos_uses_each_particles_rest_density():
+    rest = np.array([1000.0, 10000.0])
+    rho = 1.01 * rest  # the same relative compression
+    tait = eos("tait", rho, rest, clamp=False)
+    # B_i = rho0_i c^2 / gamma: the heavy phase is ten times stiffer at equal compression
+    assert tait[1] / tait[0] == pytest.approx(10.0, rel=1e-12)
+    np.testing.assert_allclose(tait, rest * C2 / GAMMA * (1.01 ** GAMMA - 1.0), rtol=1e-13)
+    lin = eos("linear", rho, rest, clamp=False)
+    # linear: P = c^2 (rho - rho0_i) with one c for all phases
+    np.testing.assert_allclose(lin, C2 * (rho - rest), rtol=1e-13)
+    assert lin[1] / lin[0] == pytest.approx(10.0, rel=1e-12)
+    # the rest state of each phase has zero pressure (not the other phase's rest density)
+    np.testing.assert_array_equal(eos("tait", rest, rest, clamp=False), 0.0)
+    np.testing.assert_array_equal(eos("linear", rest, rest, clamp=False), 0.0)
+
+
+# --------------------------------------------------------------------------- momentum
+def random_cloud(seed: int, n: int = 400):
+    rng = np.random.default_rng(seed)
+    L = 1.0
+    H = 0.27  # ~35 neighbours on average
+    x = rng.uniform(0.0, L, size=(n, 3))
+    mass = rng.uniform(0.5, 2.0, n)
+    density = rng.uniform(800.0, 1200.0, n)
+    return dict(
+        rng=rng, H=H, x=x, v=rng.normal(0.0, 2.0, size=(n, 3)),
+        mass=mass, density=density, rest_density=rng.choice([100.0, 1000.0, 10000.0], n),
+        volume=rng.uniform(0.5, 2.0, n) * (L ** 3 / n),
+        pressure=rng.normal(0.0, 1.0e4, n),     # signed, as with negative_pressure = "allow"
+        viscosity=rng.uniform(1e-3, 1.0, n),
+    )
+
+
+def total_and_scale(force):
+    return np.abs(force.sum(axis=0)).max(), np.linalg.norm(force, axis=1).sum()
+
+
+@pytest.mark.parametrize("kernel_set", sorted(KERNEL_SETS))
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pair_forces_conserve_momentum(kernel_set, seed):
+    ks = KERNEL_SETS[kernel_set]
+    c = random_cloud(seed)
+    x, H = c["x"], c["H"]
+    start, index = brute_force_neighbors(x, H, 0)
+    assert np.diff(start).mean() > 20  # a real neighbourhood, not isolated points
+
+    f = np.zeros_like(x)
+    pressure_force(ks.gradient, H, 0, x, c["volume"], c["pressure"], start, index, f)
+    tot, scale = total_and_scale(f)
+    assert scale > 0.0
+    assert tot <= 1e-12 * scale, ("pressure", tot / scale)
+
+    f = np.zeros_like(x)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, c["v"], c["volume"], c["viscosity"],
+                    start, index, f)
+    tot, scale = total_and_scale(f)
+    assert scale > 0.0
+    assert tot <= 1e-12 * scale, ("viscosity", tot / scale)
+
+    f = np.zeros_like(x)
+    artificial_viscosity_force(ks.gradient, H, 0.5, 30.0, 0, x, c["v"], c["mass"], c["density"],
+                               c["rest_density"], c["volume"], start, index, f)
+    tot, scale = total_and_scale(f)
+    assert scale > 0.0
+    assert tot <= 1e-12 * scale, ("artificial_viscosity", tot / scale)
+
+
+@pytest.mark.parametrize("kernel_set", sorted(KERNEL_SETS))
+def test_forces_accumulate(kernel_set):
+    """Each force pass adds to the accumulator (the body force resets it), so passes compose."""
+    ks = KERNEL_SETS[kernel_set]
+    c = random_cloud(5, n=200)
+    x, H = c["x"], c["H"]
+    start, index = brute_force_neighbors(x, H, 0)
+    base = c["rng"].normal(size=x.shape)
+    alone = np.zeros_like(x)
+    pressure_force(ks.gradient, H, 0, x, c["volume"], c["pressure"], start, index, alone)
+    acc = base.copy()
+    pressure_force(ks.gradient, H, 0, x, c["volume"], c["pressure"], start, index, acc)
+    np.testing.assert_allclose(acc, base + alone, rtol=1e-12, atol=1e-12 * np.abs(alone).max())
