@@ -22,6 +22,7 @@ from .geometry import Lattice, sample_bodies
 from .geometry.sampling import GeometryError
 from .kernels import KERNEL_SETS, KernelSet, lattice_sum
 from .physics.boundary_akinci2012 import akinci_volumes, flat_wall_calibration, sample_walls
+from .physics.elasticity_paper import RestConfiguration, lame, p_wave_speed
 from .scene import SceneError
 from .state import Kind, ParticleState
 
@@ -59,6 +60,12 @@ class Assembly:
     walled: np.ndarray = None
     grid_lo: np.ndarray = None
     grid_hi: np.ndarray = None
+    rest: object = None             # elasticity_paper.RestConfiguration of all solids
+    lame_lambda: np.ndarray = None  # Pa, per solid row
+    lame_mu: np.ndarray = None      # Pa, per solid row
+    p_wave_max: float = 0.0         # m/s, fastest elastic wave of any solid
+    held: np.ndarray = None         # particle indices held at rest
+    emitters: list = field(default_factory=list)
 
     def memory_bytes(self) -> int:
         n = self.state.n
@@ -68,7 +75,7 @@ class Assembly:
         return int(n * BYTES_PER_PARTICLE + moving * nbrs * BYTES_PER_NEIGHBOR + cells)
 
 
-def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float):
+def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float, up):
     pr = scene.physics.pressure
     if pr is None:
         return None, "no pressure", None
@@ -83,8 +90,12 @@ def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float):
         height = max([t - floor_level for t in fluid_tops] + [0.0])
         v_fall = math.sqrt(2.0 * g * height)
         v_init = max([float(np.linalg.norm(b.velocity)) for b in scene.bodies] + [0.0])
-        v = max(v_fall, v_init)
-        src = "free fall sqrt(2 g h_fluid)" if v_fall >= v_init else "initial velocity"
+        v_jet = max([e.speed + math.sqrt(2.0 * g * max(float(np.dot(e.center, up)) - floor_level,
+                                                         0.0))
+                     for e in scene.emitters] + [0.0])
+        v = max(v_fall, v_init, v_jet)
+        src = ("free fall sqrt(2 g h_fluid)" if v == v_fall else
+               "initial velocity" if v == v_init else "jet speed + fall from the nozzle")
         if v <= 0.0:
             raise SceneError("", "physics.pressure.speed_of_sound",
                              "cannot derive the speed of sound: no gravity and no motion; "
@@ -154,7 +165,8 @@ def assemble(scene, file="") -> Assembly:
     vb = akinci_volumes(walls, kernels.value, H) * cal
 
     n_moving = sum(len(p) for p in positions)
-    state = ParticleState(0, capacity=len(walls) + n_moving)
+    budget = sum(e.max_particles for e in scene.emitters)
+    state = ParticleState(0, capacity=len(walls) + n_moving + budget)
     state.append(kind=np.full(len(walls), Kind.BOUNDARY, np.int8), body=np.full(len(walls), -1),
                  phase=np.full(len(walls), -1), x=walls, volume=vb, mass=np.ones(len(walls)),
                  rest_density=np.zeros(len(walls)))
@@ -180,9 +192,12 @@ def assemble(scene, file="") -> Assembly:
         if mat.kind == "fluid":
             fluid_tops.append(float(np.max(p @ up)) + 0.5 * d)
     try:
-        cs, src, vexp = _speed_of_sound(scene, fluid_tops, floor_level)
+        cs, src, vexp = _speed_of_sound(scene, fluid_tops, floor_level, up)
     except SceneError as exc:
         raise SceneError(file, exc.key, exc.message) from None
+    rest, lam, mu, cp, held = _solids(scene, state, kernels, H, delta0)
+    emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0)
+                for k, e in enumerate(scene.emitters)]
     walled = np.ones((3, 2), dtype=np.bool_)
     if c.type == "floor":
         walled[:] = False
@@ -192,4 +207,80 @@ def assemble(scene, file="") -> Assembly:
                     c_source=src, expected_max_speed=vexp, nu_max=nu_max,
                     wall_calibration=cal, bodies=infos, n_walls=len(walls),
                     box_lo=lo.copy(), box_hi=hi.copy(), walled=walled,
-                    grid_lo=lo - margin, grid_hi=hi + margin)
+                    grid_lo=lo - margin, grid_hi=hi + margin, rest=rest, lame_lambda=lam,
+                    lame_mu=mu, p_wave_max=cp, held=held, emitters=emitters)
+
+
+def _solids(scene, state, kernels, H, delta0):
+    """Rest configuration and Lamé parameters of every solid particle; held particles."""
+    solid = np.nonzero(state.kind == Kind.SOLID)[0]
+    rest = lam = mu = None
+    cp = 0.0
+    held = np.zeros(0, dtype=np.int64)
+    if len(solid) and scene.physics.elasticity is not None:
+        rest = RestConfiguration(solid, state.body[solid], state.x[solid],
+                                 np.full(len(solid), 1.0 / delta0), kernels.gradient, H,
+                                 scene.physics.elasticity.kernel_correction)
+        mats = scene.materials
+        lam = np.empty(len(solid))
+        mu = np.empty(len(solid))
+        for mi, m in enumerate(mats):
+            if m.kind != "solid":
+                continue
+            rows = state.phase[solid] == mi
+            lam[rows], mu[rows] = lame(m.youngs_modulus, m.poisson_ratio)
+            if rows.any():
+                cp = max(cp, p_wave_speed(m.youngs_modulus, m.poisson_ratio, m.density))
+    hold = []
+    for b, body in enumerate(scene.bodies):
+        if body.hold_lower is None:
+            continue
+        idx = np.nonzero(state.body == b)[0]
+        p = state.x[idx]
+        inside = np.all((p >= np.asarray(body.hold_lower)) & (p <= np.asarray(body.hold_upper)),
+                        axis=1)
+        hold.append(idx[inside])
+    if hold:
+        held = np.concatenate(hold)
+    return rest, lam, mu, cp, held
+
+
+class Emitter:
+    """Emission state of one nozzle: a square lattice disc of spacing d, one layer every
+    d / speed seconds, each layer placed where it would be had it left on time."""
+
+    def __init__(self, spec, body_id: int, material, d: float, delta0: float):
+        self.spec = spec
+        self.body_id = body_id
+        self.phase, mat = material
+        self.mass = mat.density / delta0
+        self.rest_density = mat.density
+        self.viscosity = mat.density * mat.kinematic_viscosity
+        direction = np.asarray(spec.direction, float)
+        self.direction = direction / np.linalg.norm(direction)
+        helper = np.eye(3)[np.argmin(np.abs(self.direction))]
+        e1 = np.cross(self.direction, helper)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(self.direction, e1)
+        m = int(np.floor(spec.radius / d))
+        ab = np.array([(a, b) for a in range(-m, m + 1) for b in range(-m, m + 1)
+                       if (a * a + b * b) * d * d <= spec.radius ** 2 * (1 + 1e-12)], float)
+        self.disc = np.asarray(spec.center) + d * (ab[:, :1] * e1 + ab[:, 1:] * e2)
+        self.period = d / spec.speed
+        self.emitted_layers = 0
+        self.emitted = 0
+
+    def next_time(self) -> float:
+        return self.spec.start + self.emitted_layers * self.period
+
+    def layers_due(self, t: float):
+        """Emission times of the layers due by time t that fit the budget."""
+        out = []
+        while True:
+            te = self.next_time() + len(out) * self.period
+            if te > t + 1e-12 or te >= self.spec.stop:
+                break
+            if self.emitted + (len(out) + 1) * len(self.disc) > self.spec.max_particles:
+                break
+            out.append(te)
+        return out

@@ -63,6 +63,8 @@ def _limits_at_start(scene, asm):
         nu = max(nu, scene.physics.artificial_viscosity.alpha * h * asm.c / 10.0)
     if nu > 0:
         limits["viscous"] = rule.viscous_factor * h * h / nu
+    if asm.rest is not None:
+        limits["elastic"] = rule.cfl * h / (asm.p_wave_max + v)
     which = min(limits, key=limits.get)
     return limits[which], which, limits
 
@@ -94,7 +96,7 @@ def cmd_validate(args) -> int:
     print(f"time step        ~{dt:.3e} s, set by the {which} limit ({detail})")
     print(f"frames           {len(frames)} ({scene.simulation.fps:g} fps over "
           f"{scene.simulation.end_time:g} s), ~{(1.0 / scene.simulation.fps) / dt:.0f} steps per frame")
-    passes = build_passes(scene, asm.c, asm.nu_max)
+    passes = build_passes(scene, asm)
     print(f"passes           {', '.join(p.name for p in passes)}")
     mem = asm.memory_bytes()
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")

@@ -51,7 +51,7 @@ class Simulation:
         self.box_hi = asm.box_hi
         self.walled = asm.walled
         self.escape = scene.container.layers * asm.d
-        self.passes = build_passes(scene, asm.c, asm.nu_max)
+        self.passes = build_passes(scene, asm)
         self.timers = {p.name: 0.0 for p in self.passes}
         self.start = self.index = None
         self.v2 = self.a2 = np.empty(0)

@@ -15,7 +15,9 @@ from .physics.artificial_viscosity_monaghan1992 import artificial_viscosity_forc
 from .physics.density import DENSITY_MODELS, compute_density
 from .physics.integrator import integrate, speeds
 from .physics.pressure_wcsph import EOS_MODELS, equation_of_state, pressure_force
+from .physics.elasticity_paper import deformation_gradient, elastic_force, stvk_stress
 from .physics.viscosity_paper import viscosity_force
+from .state import Kind
 
 
 class Unstable(Exception):
@@ -151,6 +153,84 @@ class ArtificialViscosity(Pass):
         return ()
 
 
+class Emit(Pass):
+    """Nozzles: append the disc layers due by now (paper Fig. 1's water stream)."""
+
+    name = "emit"
+
+    def __init__(self, emitters):
+        self.emitters = list(emitters)
+
+    def run(self, sim):
+        s = sim.state
+        for e in self.emitters:
+            for te in e.layers_due(sim.t):
+                age = sim.t - te
+                m = len(e.disc)
+                v = e.direction * e.spec.speed
+                s.append(kind=np.full(m, Kind.FLUID, np.int8), body=np.full(m, e.body_id),
+                         phase=np.full(m, e.phase), x=e.disc + v * age,
+                         v=np.tile(v, (m, 1)), mass=np.full(m, e.mass),
+                         rest_density=np.full(m, e.rest_density),
+                         density=np.full(m, e.rest_density),
+                         volume=np.full(m, e.mass / e.rest_density),
+                         viscosity=np.full(m, e.viscosity))
+                e.emitted_layers += 1
+                e.emitted += m
+
+
+class ElasticStress(Pass):
+    """Deformation gradient, Green strain and St. Venant-Kirchhoff stress (Eq. (4))."""
+
+    name = "elastic_stress"
+
+    def __init__(self, rest, lam, mu, p_wave: float):
+        self.rest = rest
+        self.lam = lam
+        self.mu = mu
+        self.p_wave = float(p_wave)
+        n = len(rest.particles)
+        self.F = np.zeros((n, 3, 3))
+        self.P = np.zeros((n, 3, 3))
+        self.psi = np.zeros(n)
+
+    def run(self, sim):
+        r = self.rest
+        deformation_gradient(sim.state.x, r.particles, r.V0, r.start, r.index, r.G, r.L, self.F)
+        stvk_stress(self.F, self.lam, self.mu, self.P, self.psi)
+
+    def dt_limits(self, sim, v_max, a_max):
+        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it (§4.2)
+        return (("elastic", sim.rule.cfl * sim.h / (self.p_wave + v_max)),)
+
+
+class ElasticForce(Pass):
+    name = "elastic_force"
+
+    def __init__(self, stress: ElasticStress):
+        self.stress = stress
+
+    def run(self, sim):
+        r = self.stress.rest
+        elastic_force(r.particles, r.V0, r.start, r.index, r.G, r.L, self.stress.P,
+                      sim.state.force)
+
+
+class Hold(Pass):
+    """Clamped supports: held solid particles go back to rest after each step."""
+
+    name = "hold"
+
+    def __init__(self, held, x_rest):
+        self.held = np.asarray(held, dtype=np.int64)
+        self.x_rest = np.asarray(x_rest, dtype=np.float64).copy()
+
+    def run(self, sim):
+        s = sim.state
+        s.x[self.held] = self.x_rest
+        s.v[self.held] = 0.0
+
+
 class TimeStep(Pass):
     """dt = min over every pass's limit, the rule's cap and the time left to the next frame."""
 
@@ -213,25 +293,32 @@ class Integrate(Pass):
         sim.clamp_count += int(sim.clamped.sum())
 
 
-def build_passes(scene, c: float | None, nu_max: float):
+def build_passes(scene, asm):
     """The step for this scene: only the passes its effects call for."""
     ph = scene.physics
     sim = scene.simulation
+    c = asm.c
+    pre: list[Pass] = []
+    if asm.emitters:
+        pre.append(Emit(asm.emitters))
     forces: list[Pass] = [BodyForce(sim.gravity, sim.gravity_ramp)]
-    pre: list[Pass] = [Neighbors()]
     needs_density = ph.pressure is not None or ph.viscosity is not None \
         or ph.artificial_viscosity is not None
-    if needs_density:
-        pre.append(Density(sim.density_model))
+    if needs_density:  # elasticity alone works on its rest neighbours: no search needed
+        pre += [Neighbors(), Density(sim.density_model)]
     if ph.pressure is not None:
         pre.append(EquationOfState(ph.pressure.eos, c, ph.pressure.tait_exponent,
                                    ph.pressure.negative_pressure == "clamp"))
         forces.append(PressureForce(c))
     if ph.viscosity is not None:
-        forces.append(Viscosity(nu_max))
+        forces.append(Viscosity(asm.nu_max))
     if ph.artificial_viscosity is not None:
-        if c is None:
-            raise ValueError("artificial viscosity needs the speed of sound of [physics.pressure]")
         forces.append(ArtificialViscosity(ph.artificial_viscosity.alpha, c))
+    if asm.rest is not None:
+        stress = ElasticStress(asm.rest, asm.lame_lambda, asm.lame_mu, asm.p_wave_max)
+        forces += [stress, ElasticForce(stress)]
     steps = pre + forces
-    return tuple(steps + [TimeStep(steps), Integrate()])
+    post: list[Pass] = []
+    if asm.held is not None and len(asm.held):
+        post.append(Hold(asm.held, asm.state.x[asm.held]))
+    return tuple(steps + [TimeStep(steps), Integrate()] + post)

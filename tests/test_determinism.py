@@ -4,10 +4,18 @@ count, and twice at the same thread count.
 Every compiled pass writes only its own particle's entries (no parallel reductions, no
 atomics) and the cell list orders neighbours by index, so the floating-point operations,
 and their order, do not depend on how ``prange`` splits the work.
+
+The runs are in-process with ``numba.set_num_threads`` (restored afterwards); only where
+this process's Numba pool has fewer than 2 threads do they run in a child interpreter
+started with ``NUMBA_NUM_THREADS=2``.
 """
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import textwrap
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -18,8 +26,9 @@ from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
 # A small dam break with every effect: pressure, Eq. (7) viscosity, artificial viscosity.
-# 8 x 10 x 15 = 1,200 water particles (plus the wall shell); the column starts with a
-# sideways velocity so that the flow hits a wall within the 60 steps.
+# 8 x 10 x 15 = 1,200 water particles (plus 5,424 wall particles); the column starts moving
+# into the x = 0 wall and sideways, so pressure, both viscosities and the walls all act
+# within the 50 steps.
 SCENE = """
 [simulation]
 end_time = 1.0
@@ -55,7 +64,7 @@ negative_pressure = "allow"
 alpha = 0.1
 """
 
-STEPS = 60
+STEPS = 50
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +83,7 @@ def run(path, threads: int):
         x_start = asm.state.x.copy()
         sim = Simulation(scene, asm)
         assert set(sim.pass_names) >= {"pressure", "viscosity", "artificial_viscosity"}
-        sim.t_next_frame = scene.simulation.end_time  # no frame inside the 60 steps
+        sim.t_next_frame = scene.simulation.end_time  # no frame inside the 50 steps
         sim.refresh_fields()
         for _ in range(STEPS):
             sim.step()
@@ -90,8 +99,34 @@ def run(path, threads: int):
 
 def thread_counts():
     """1 and 2 threads (and all of this machine's, if more)."""
-    most = numba.config.NUMBA_NUM_THREADS
-    return sorted({1, min(2, most), most})
+    return sorted({1, 2, numba.config.NUMBA_NUM_THREADS})
+
+
+def run_elsewhere(path, counts, tmp):
+    """The runs in a fresh interpreter whose Numba pool has max(counts) threads: only used
+    where this process's pool is smaller (NUMBA_NUM_THREADS is fixed at import)."""
+    Path(tmp).mkdir(parents=True, exist_ok=True)
+    out = Path(tmp) / "runs.npz"
+    code = textwrap.dedent(f"""
+        import sys, numpy as np
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import test_determinism as t
+        res = {{n: t.run({str(path)!r}, n) for n in {list(counts)!r}}}
+        np.savez({str(out)!r}, **{{f"{{k}}_{{n}}": np.asarray(r[k]) for n, r in res.items()
+                                   for k in r}})
+    """)
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(max(counts)))
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=600)
+    data = np.load(out)
+    keys = ("x", "v", "density", "pressure", "force", "t", "steps", "moved", "nb")
+    return {n: {k: (data[f"{k}_{n}"] if data[f"{k}_{n}"].ndim else data[f"{k}_{n}"].item())
+                for k in keys} for n in counts}
+
+
+def runs(path, counts, tmp):
+    if max(counts) <= numba.config.NUMBA_NUM_THREADS:
+        return {n: run(path, n) for n in counts}
+    return run_elsewhere(path, counts, tmp)
 
 
 def assert_identical(a, b):
@@ -100,12 +135,10 @@ def assert_identical(a, b):
     assert a["t"] == b["t"] and a["steps"] == b["steps"]
 
 
-def test_thread_count_does_not_change_the_result(scene_path):
+def test_thread_count_does_not_change_the_result(scene_path, tmp_path):
     before = numba.get_num_threads()
     counts = thread_counts()
-    assert 2 in counts, ("this machine offers only one Numba thread; the comparison "
-                         "needs NUMBA_NUM_THREADS >= 2")
-    results = {n: run(scene_path, n) for n in counts}
+    results = runs(scene_path, counts, tmp_path)
     assert numba.get_num_threads() == before  # restored
     ref = results[1]
     # the run did something: particles moved, pressure built up
@@ -117,6 +150,7 @@ def test_thread_count_does_not_change_the_result(scene_path):
         assert_identical(ref, res)
 
 
-def test_same_thread_count_twice_is_identical(scene_path):
-    n = min(2, numba.config.NUMBA_NUM_THREADS)
-    assert_identical(run(scene_path, n), run(scene_path, n))
+def test_same_thread_count_twice_is_identical(scene_path, tmp_path):
+    a = runs(scene_path, [2], tmp_path / "a")[2]
+    b = runs(scene_path, [2], tmp_path / "b")[2]
+    assert_identical(a, b)

@@ -6,8 +6,9 @@ Each build:
 
 1. cell index of every particle (parallel);
 2. counting sort into ``cell_start`` and a sorted particle order (serial, stable, O(N));
-3. neighbour counts per query particle (parallel), an exclusive prefix sum (serial);
-4. neighbour indices written per query particle (parallel).
+3. one parallel pass over the 27-cell stencil writes each query's neighbours, sorted by
+   index, into a fixed-width row (widened and redone in the rare step that overflows it);
+4. the rows are compacted into CSR (a serial prefix sum, a parallel copy).
 
 Every query writes only its own slice, in a fixed stencil and sorted order, so the lists
 are identical for any thread count. Points outside the grid are put in the nearest edge
@@ -55,11 +56,17 @@ def _counting_sort(cell, ncells, cell_start, order):
 
 
 @njit(cache=True, parallel=True)
-def _count_neighbors(x, first, H2, lo, inv_cell, dims, cell_start, order, counts):
+def _fill_capped(x, first, H2, lo, inv_cell, dims, cell_start, order, cap, rows, counts):
+    """One pass over the 27-cell stencil: neighbours of query q go to rows[q*cap : q*cap+cap],
+    sorted by index; ``counts[q]`` is the true count even when it exceeds ``cap``."""
     for q in prange(x.shape[0] - first):
         i = q + first
         cx, cy, cz = _cell_of(x[i], lo, inv_cell, dims)
+        k0 = q * cap
         c = 0
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for dz in range(-1, 2):
             z = cz + dz
             if z < 0 or z >= dims[2]:
@@ -68,58 +75,34 @@ def _count_neighbors(x, first, H2, lo, inv_cell, dims, cell_start, order, counts
                 y = cy + dy
                 if y < 0 or y >= dims[1]:
                     continue
-                for dx in range(-1, 2):
-                    xx = cx + dx
-                    if xx < 0 or xx >= dims[0]:
-                        continue
-                    cid = (z * dims[1] + y) * dims[0] + xx
-                    for k in range(cell_start[cid], cell_start[cid + 1]):
-                        j = order[k]
-                        ex = x[i, 0] - x[j, 0]
-                        ey = x[i, 1] - x[j, 1]
-                        ez = x[i, 2] - x[j, 2]
-                        if ex * ex + ey * ey + ez * ez < H2:
-                            c += 1
+                x0 = max(cx - 1, 0)
+                x1 = min(cx + 1, dims[0] - 1)
+                # the three cells of a stencil row are consecutive in the sorted order
+                row = (z * dims[1] + y) * dims[0]
+                for k in range(cell_start[row + x0], cell_start[row + x1 + 1]):
+                    j = order[k]
+                    ex = xi - x[j, 0]
+                    ey = yi - x[j, 1]
+                    ez = zi - x[j, 2]
+                    if ex * ex + ey * ey + ez * ez < H2:
+                        if c < cap:
+                            # insertion into the sorted row (short and nearly sorted): the
+                            # order is then plain index order, independent of the grid
+                            b = k0 + c - 1
+                            while b >= k0 and rows[b] > j:
+                                rows[b + 1] = rows[b]
+                                b -= 1
+                            rows[b + 1] = j
+                        c += 1
         counts[q] = c
 
 
 @njit(cache=True, parallel=True)
-def _fill_neighbors(x, first, H2, lo, inv_cell, dims, cell_start, order, start, index):
-    for q in prange(x.shape[0] - first):
-        i = q + first
-        cx, cy, cz = _cell_of(x[i], lo, inv_cell, dims)
-        k0 = start[q]
-        c = k0
-        for dz in range(-1, 2):
-            z = cz + dz
-            if z < 0 or z >= dims[2]:
-                continue
-            for dy in range(-1, 2):
-                y = cy + dy
-                if y < 0 or y >= dims[1]:
-                    continue
-                for dx in range(-1, 2):
-                    xx = cx + dx
-                    if xx < 0 or xx >= dims[0]:
-                        continue
-                    cid = (z * dims[1] + y) * dims[0] + xx
-                    for k in range(cell_start[cid], cell_start[cid + 1]):
-                        j = order[k]
-                        ex = x[i, 0] - x[j, 0]
-                        ey = x[i, 1] - x[j, 1]
-                        ez = x[i, 2] - x[j, 2]
-                        if ex * ex + ey * ey + ez * ez < H2:
-                            index[c] = j
-                            c += 1
-        # insertion sort of this particle's slice (short, nearly sorted): the order of the
-        # neighbours is then plain index order, independent of the grid and the stencil
-        for a in range(k0 + 1, c):
-            v = index[a]
-            b = a - 1
-            while b >= k0 and index[b] > v:
-                index[b + 1] = index[b]
-                b -= 1
-            index[b + 1] = v
+def _compact(rows, cap, start, index):
+    for q in prange(start.shape[0] - 1):
+        a = start[q]
+        for k in range(start[q + 1] - a):
+            index[a + k] = rows[q * cap + k]
 
 
 class CellList:
@@ -146,6 +129,10 @@ class CellList:
         self._counts = np.empty(0, dtype=np.int64)
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.empty(0, dtype=np.int32)
+        self._rows = np.empty(0, dtype=np.int32)
+        # row capacity per query: a lattice has 4/3 pi (H/cell)^3-ish neighbours; start at
+        # twice a lattice's count at spacing H/2 and widen on demand
+        self.cap = 64
 
     @classmethod
     def around(cls, x: np.ndarray, H: float) -> "CellList":
@@ -157,21 +144,28 @@ class CellList:
     def build(self, x: np.ndarray, first: int = 0):
         """Neighbour lists of particles ``first..n-1`` among all ``n`` particles of ``x``."""
         n = x.shape[0]
+        m = n - first
         if self._cell.shape[0] != n:
             self._cell = np.empty(n, dtype=np.int64)
             self._order = np.empty(n, dtype=np.int64)
-        if self._counts.shape[0] != n - first:
-            self._counts = np.empty(n - first, dtype=np.int64)
-            self.start = np.zeros(n - first + 1, dtype=np.int64)
+        if self._counts.shape[0] != m:
+            self._counts = np.empty(m, dtype=np.int64)
+            self.start = np.zeros(m + 1, dtype=np.int64)
         H2 = self.H * self.H
         _assign_cells(x, self.lo, self.inv_cell, self.dims, self._cell)
         _counting_sort(self._cell, self.ncells, self._cell_start, self._order)
-        _count_neighbors(x, first, H2, self.lo, self.inv_cell, self.dims,
-                         self._cell_start, self._order, self._counts)
+        while True:
+            if self._rows.shape[0] < m * self.cap:
+                self._rows = np.empty(m * self.cap, dtype=np.int32)
+            _fill_capped(x, first, H2, self.lo, self.inv_cell, self.dims, self._cell_start,
+                         self._order, self.cap, self._rows, self._counts)
+            most = int(self._counts.max()) if m else 0
+            if most <= self.cap:
+                break
+            self.cap = int(most * 1.25) + 1  # a crowded step: widen the rows and redo
         np.cumsum(self._counts, out=self.start[1:])
         total = int(self.start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-        _fill_neighbors(x, first, H2, self.lo, self.inv_cell, self.dims,
-                        self._cell_start, self._order, self.start, self.index)
+        _compact(self._rows, self.cap, self.start, self.index)
         return self.start, self.index[:total]

@@ -237,6 +237,45 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
                 p = (base_dir / p).resolve()
             b = dataclasses.replace(b, file=str(p))
         bodies.append(b)
+    for i, m in enumerate(scene.materials):
+        if m.kind == "solid" and m.youngs_modulus is None:
+            raise SceneError(file, f"materials[{i}].youngs_modulus",
+                             "a solid material needs youngs_modulus [Pa]")
+        if m.kind == "fluid" and m.youngs_modulus is not None:
+            raise SceneError(file, f"materials[{i}].youngs_modulus",
+                             "only solid materials have a Young's modulus")
+    kinds = {m.name: m.kind for m in scene.materials}
+    for i, b in enumerate(bodies):
+        held = (b.hold_lower is not None, b.hold_upper is not None)
+        if any(held) and not all(held):
+            raise SceneError(file, f"bodies[{i}].hold_upper" if held[0] else
+                             f"bodies[{i}].hold_lower", "give both hold_lower and hold_upper")
+        if any(held) and kinds[b.material] != "solid":
+            raise SceneError(file, f"bodies[{i}].hold_lower", "only solid bodies can be held")
+        if kinds[b.material] == "solid" and scene.physics.elasticity is None:
+            raise SceneError(file, f"bodies[{i}].material",
+                             f"body {b.name!r} is solid but the scene has no "
+                             f"[physics.elasticity] table")
+    for i, e in enumerate(scene.emitters):
+        here = f"emitters[{i}]"
+        if e.material not in names:
+            close = difflib.get_close_matches(e.material, names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(file, f"{here}.material", f"unknown material {e.material!r}{hint}")
+        if kinds[e.material] != "fluid":
+            raise SceneError(file, f"{here}.material", "an emitter emits a fluid material")
+        if math.sqrt(sum(v * v for v in e.direction)) == 0.0:
+            raise SceneError(file, f"{here}.direction", "must not be the zero vector")
+        if any(not (lo <= x <= hi) for x, lo, hi in zip(e.center, c.lower, c.upper)):
+            raise SceneError(file, f"{here}.center", "the nozzle must be inside the container")
+        if e.stop <= e.start:
+            raise SceneError(file, f"{here}.stop", "must be after start")
+        if e.radius < 0.5 * d:
+            raise SceneError(file, f"{here}.radius",
+                             f"smaller than half a particle spacing ({0.5 * d} m)")
+    if scene.physics.artificial_viscosity is not None and scene.physics.pressure is None:
+        raise SceneError(file, "physics.artificial_viscosity",
+                         "needs the speed of sound of a [physics.pressure] table")
     pr = scene.physics.pressure
     if pr is not None and pr.stiffness is not None and pr.speed_of_sound is not None:
         raise SceneError(file, "physics.pressure.stiffness",

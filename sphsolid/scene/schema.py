@@ -82,11 +82,15 @@ class Output:
 @dataclass(frozen=True)
 class Material:
     name: str = param(doc="name that bodies refer to")
-    kind: str = param("fluid", doc="what the material is", choices=("fluid",))
+    kind: str = param("fluid", doc="fluid, or solid: a dense fluid held to elastic "
+                                   "deformation (paper §3.2)", choices=("fluid", "solid"))
     density: float = param(1000.0, unit="kg/m^3", doc="rest density rho0",
                            lo=0.0, hi=1e6, lo_open=True)
     kinematic_viscosity: float = param(1e-6, unit="m^2/s",
                                        doc="nu; Eq. (7) uses mu = rho0 * nu", lo=0.0, hi=100.0)
+    youngs_modulus: Optional[float] = param(None, unit="Pa", doc="solid: Young's modulus E",
+                                            lo=0.0, hi=1e12, lo_open=True)
+    poisson_ratio: float = param(0.3, doc="solid: Poisson's ratio", lo=0.0, hi=0.49)
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,25 @@ class Body:
     scale: float = param(1.0, doc="mesh: uniform scale applied first", lo=0.0, lo_open=True)
     translate: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="mesh: offset applied after scale")
     velocity: Vec3 = param((0.0, 0.0, 0.0), unit="m/s", doc="initial velocity")
+    hold_lower: Optional[Vec3] = param(None, unit="m",
+                                       doc="solid: particles in [hold_lower, hold_upper] stay at "
+                                           "rest (a clamped support)")
+    hold_upper: Optional[Vec3] = param(None, unit="m", doc="solid: see hold_lower")
+
+
+@dataclass(frozen=True)
+class Emitter:
+    """A nozzle: a disc of particles pushed out at ``speed`` along ``direction``."""
+
+    name: str = param(doc="emitter name")
+    material: str = param(doc="name of a fluid [[materials]] entry")
+    center: Vec3 = param(unit="m", doc="centre of the nozzle disc")
+    radius: float = param(unit="m", doc="nozzle radius", lo=0.0, lo_open=True)
+    speed: float = param(unit="m/s", doc="jet speed", lo=0.0, hi=1000.0, lo_open=True)
+    max_particles: int = param(doc="particle budget of this emitter", lo=1, hi=100_000_000)
+    direction: Vec3 = param((0.0, 0.0, -1.0), doc="direction of the jet (normalised)")
+    start: float = param(0.0, unit="s", doc="time the jet opens", lo=0.0)
+    stop: float = param(1e30, unit="s", doc="time the jet closes", lo=0.0)
 
 
 SHAPE_KEYS = {"box": {"lower", "upper"}, "sphere": {"center", "radius"},
@@ -160,11 +183,22 @@ class ArtificialViscosity:
 
 
 @dataclass(frozen=True)
+class Elasticity:
+    """Elastic forces inside solid bodies, paper Eq. (4) (see physics/elasticity_paper.py)."""
+
+    model: str = param("paper_eq4", doc="Green strain, St. Venant-Kirchhoff stress, "
+                                        "energy-consistent force", choices=("paper_eq4",))
+    kernel_correction: bool = param(True, doc="Peer 2018 corrected kernel gradients (exact "
+                                              "for affine motion, rotations included)")
+
+
+@dataclass(frozen=True)
 class Physics:
     pressure: Optional[Pressure] = param(None, doc="[physics.pressure]: WCSPH pressure")
     viscosity: Optional[Viscosity] = param(None, doc="[physics.viscosity]: Eq. (7)")
     artificial_viscosity: Optional[ArtificialViscosity] = param(
         None, doc="[physics.artificial_viscosity]")
+    elasticity: Optional[Elasticity] = param(None, doc="[physics.elasticity]: Eq. (4)")
 
 
 @dataclass(frozen=True)
@@ -174,4 +208,5 @@ class Scene:
     container: Container = section(Container)
     materials: Tuple[Material, ...] = param(default_factory=tuple, doc="[[materials]]")
     bodies: Tuple[Body, ...] = param(default_factory=tuple, doc="[[bodies]]")
+    emitters: Tuple[Emitter, ...] = param(default_factory=tuple, doc="[[emitters]]")
     physics: Physics = section(Physics)

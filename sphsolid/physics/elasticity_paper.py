@@ -1,0 +1,196 @@
+"""Elastic forces between the particles of one solid body, paper §3.1 Eq. (4).
+
+The paper (after Müller et al. 2004, "Point based animation of elastic, plastic and
+melting objects", SCA 2004, and Solenthaler et al. 2007, "A unified particle model for
+fluid-solid interactions", CAVW 18(1)) computes, from a rest configuration, the
+displacement gradient of each solid particle, a Green strain, a Hookean stress and the
+force ``F_ji = -2 V^2 (I + grad u_i^T) sigma_i grad W(x_i - x_j)``.
+
+What we implement (physics.md §3.2-§3.4):
+
+* Rest configuration per body, fixed for the whole run: the neighbours within H of the
+  same body at t = 0, the rest positions X, rest volumes V0 = m / rho0 (= 1/delta0 on
+  the lattice), and the kernel-gradient correction of Peer et al. 2018 ("An implicit SPH
+  formulation for incompressible linearly elastic solids", CGF 37(6)):
+  ``L_i = (sum_j V0_j (X_j - X_i) (x) G_ij)^-1`` with ``G_ij = grad W(X_i - X_j)``.
+* Deformation gradient ``F_i = I + grad u_i = sum_j V0_j (x_j - x_i) (x) (L_i^T G_ij)``,
+  exact for every affine motion, rigid rotations included, also at the body's surface
+  (without L the sum deficiency there turns a rotation into spurious forces).
+* Green strain ``E = (F^T F - I)/2`` (rotation-invariant, so no corotation is needed),
+  St. Venant-Kirchhoff ``S = lambda tr(E) I + 2 mu E``, first Piola stress ``P = F S``,
+  energy ``U = sum_i V0_i (mu E:E + lambda/2 tr(E)^2)``.
+* The force is the exact negative gradient of U (the paper's Eq. (4) is "-grad_u U"):
+  ``f_i = sum_j V0_i V0_j (P_i L_i^T G_ij + P_j L_j^T G_ij)``.
+
+This settles the paper's factor 2 and transpose (physics.md §3.4): its ``(I + grad u^T)``
+is our F (Müller writes gradients as rows), and its factor 2 belongs to Müller's
+un-halved strain; with the halved Green strain the energy gradient carries no 2. The
+finite-difference energy test and the cantilever period (Euler-Bernoulli) check it.
+
+Elastic forces act only inside a body, over the rest neighbour lists; the coupling to
+fluids and other bodies is the pressure and viscosity of the ordinary passes (paper §3.2).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..kernels import grad_factor
+
+
+def lame(youngs_modulus: float, poisson_ratio: float):
+    """Lamé parameters (lambda, mu) [Pa]."""
+    E, nu = youngs_modulus, poisson_ratio
+    return E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+
+
+def p_wave_speed(youngs_modulus, poisson_ratio, density) -> float:
+    """sqrt((lambda + 2 mu) / rho) [m/s], the fastest elastic wave (physics.md §4.2)."""
+    lam, mu = lame(youngs_modulus, poisson_ratio)
+    return math.sqrt((lam + 2 * mu) / density)
+
+
+@njit(cache=True, parallel=True)
+def _rest_gradients(kid, H, X, rest_start, rest_index, G):
+    for i in prange(X.shape[0]):
+        for k in range(rest_start[i], rest_start[i + 1]):
+            j = rest_index[k]
+            ex = X[i, 0] - X[j, 0]
+            ey = X[i, 1] - X[j, 1]
+            ez = X[i, 2] - X[j, 2]
+            g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
+            G[k, 0] = g * ex
+            G[k, 1] = g * ey
+            G[k, 2] = g * ez
+
+
+class RestConfiguration:
+    """Rest data of all solid particles, rows in solid order (``rows[s]`` = particle index).
+
+    ``start``/``index`` list the rest neighbours of solid row s as solid rows; ``G`` holds
+    grad W(X_i - X_j) per pair, ``L`` the correction per row, ``V0`` the rest volumes.
+    """
+
+    def __init__(self, particles, bodies, X, V0, kid: int, H: float, correct: bool = True):
+        from ..neighbors import CellList
+
+        self.particles = np.asarray(particles, dtype=np.int64)
+        self.X = np.ascontiguousarray(X, dtype=np.float64)
+        self.V0 = np.asarray(V0, dtype=np.float64)
+        body = np.asarray(bodies)
+        n = len(self.particles)
+        if n:
+            cl = CellList.around(self.X, H)
+            start, index = cl.build(self.X, 0)
+            keep = body[index] == np.repeat(body, np.diff(start))  # same body only
+            # every row holds at least the particle itself, so reduceat sees no empty row
+            counts = np.add.reduceat(keep.astype(np.int64), start[:-1])
+            self.start = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum(counts, out=self.start[1:])
+            self.index = index[keep].astype(np.int64)
+        else:
+            self.start = np.zeros(1, dtype=np.int64)
+            self.index = np.zeros(0, dtype=np.int64)
+        self.G = np.zeros((len(self.index), 3))
+        _rest_gradients(kid, H, self.X, self.start, self.index, self.G)
+        self.L = np.tile(np.eye(3), (n, 1, 1))
+        if correct:
+            for s in range(n):
+                a, b = self.start[s], self.start[s + 1]
+                dX = self.X[self.index[a:b]] - self.X[s]
+                M = np.einsum("k,ka,kb->ab", self.V0[self.index[a:b]], dX, self.G[a:b])
+                # sparse neighbourhoods (a sheet, a rod, a lone particle) make M singular:
+                # the pseudo-inverse corrects the directions that exist and leaves the rest
+                self.L[s] = np.linalg.pinv(M, rcond=1e-6)
+
+
+@njit(cache=True, parallel=True)
+def deformation_gradient(x, rows, V0, start, index, G, L, F):
+    """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s."""
+    for s in prange(rows.shape[0]):
+        i = rows[s]
+        acc = np.zeros((3, 3))
+        for k in range(start[s], start[s + 1]):
+            t = index[k]
+            j = rows[t]
+            v = V0[t]
+            for a in range(3):
+                d = v * (x[j, a] - x[i, a])
+                for b in range(3):
+                    acc[a, b] += d * G[k, b]
+        for a in range(3):
+            for b in range(3):
+                F[s, a, b] = (acc[a, 0] * L[s, 0, b] + acc[a, 1] * L[s, 1, b]
+                              + acc[a, 2] * L[s, 2, b])
+
+
+@njit(cache=True, parallel=True)
+def stvk_stress(F, lam, mu, P, energy_density):
+    """Green strain, St. Venant-Kirchhoff S and first Piola stress P = F S per row.
+    ``lam``/``mu`` per row [Pa] (each body has its material)."""
+    for s in prange(F.shape[0]):
+        E = np.zeros((3, 3))
+        for a in range(3):
+            for b in range(3):
+                c = 0.0
+                for k in range(3):
+                    c += F[s, k, a] * F[s, k, b]
+                E[a, b] = 0.5 * (c - (1.0 if a == b else 0.0))
+        tr = E[0, 0] + E[1, 1] + E[2, 2]
+        S = 2.0 * mu[s] * E
+        for a in range(3):
+            S[a, a] += lam[s] * tr
+        ee = 0.0
+        for a in range(3):
+            for b in range(3):
+                ee += E[a, b] * E[a, b]
+                c = 0.0
+                for k in range(3):
+                    c += F[s, a, k] * S[k, b]
+                P[s, a, b] = c
+        energy_density[s] = mu[s] * ee + 0.5 * lam[s] * tr * tr
+
+
+@njit(cache=True, parallel=True)
+def elastic_force(rows, V0, start, index, G, L, P, force):
+    """f_s = sum_j V0_s V0_j (P_s L_s^T + P_j L_j^T) G_sj, added to the force of each row."""
+    for s in prange(rows.shape[0]):
+        i = rows[s]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        for k in range(start[s], start[s + 1]):
+            t = index[k]
+            g0 = G[k, 0]
+            g1 = G[k, 1]
+            g2 = G[k, 2]
+            w = V0[s] * V0[t]
+            # q = L^T g for both ends of the pair
+            qs0 = L[s, 0, 0] * g0 + L[s, 1, 0] * g1 + L[s, 2, 0] * g2
+            qs1 = L[s, 0, 1] * g0 + L[s, 1, 1] * g1 + L[s, 2, 1] * g2
+            qs2 = L[s, 0, 2] * g0 + L[s, 1, 2] * g1 + L[s, 2, 2] * g2
+            qt0 = L[t, 0, 0] * g0 + L[t, 1, 0] * g1 + L[t, 2, 0] * g2
+            qt1 = L[t, 0, 1] * g0 + L[t, 1, 1] * g1 + L[t, 2, 1] * g2
+            qt2 = L[t, 0, 2] * g0 + L[t, 1, 2] * g1 + L[t, 2, 2] * g2
+            fx += w * (P[s, 0, 0] * qs0 + P[s, 0, 1] * qs1 + P[s, 0, 2] * qs2
+                       + P[t, 0, 0] * qt0 + P[t, 0, 1] * qt1 + P[t, 0, 2] * qt2)
+            fy += w * (P[s, 1, 0] * qs0 + P[s, 1, 1] * qs1 + P[s, 1, 2] * qs2
+                       + P[t, 1, 0] * qt0 + P[t, 1, 1] * qt1 + P[t, 1, 2] * qt2)
+            fz += w * (P[s, 2, 0] * qs0 + P[s, 2, 1] * qs1 + P[s, 2, 2] * qs2
+                       + P[t, 2, 0] * qt0 + P[t, 2, 1] * qt1 + P[t, 2, 2] * qt2)
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+
+
+def elastic_energy(rest: RestConfiguration, x, lam, mu) -> float:
+    """U = sum_s V0_s Psi(F_s) [J], for tests and diagnostics."""
+    n = len(rest.particles)
+    F = np.zeros((n, 3, 3))
+    P = np.zeros((n, 3, 3))
+    psi = np.zeros(n)
+    deformation_gradient(x, rest.particles, rest.V0, rest.start, rest.index, rest.G, rest.L, F)
+    stvk_stress(F, lam, mu, P, psi)
+    return float(np.dot(rest.V0, psi))

@@ -1,0 +1,114 @@
+"""Unit tests of the elastic model (physics/elasticity_paper.py, paper Eq. (4)):
+rest state and rigid motions give no force, a 1% stretch gives Hooke's stress, internal
+forces conserve momentum, and the force is minus the gradient of the elastic energy."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sphsolid.kernels import CUBIC, lattice_sum
+from sphsolid.physics.elasticity_paper import (RestConfiguration, deformation_gradient,
+                                               elastic_energy, elastic_force, lame, stvk_stress)
+
+D = 0.01
+H = 2.0 * D
+
+
+def block(n=(7, 6, 5), correct=True):
+    g = [np.arange(k) * D for k in n]
+    X = np.stack(np.meshgrid(*g, indexing="ij"), -1).reshape(-1, 3)
+    V0 = np.full(len(X), 1.0 / lattice_sum(CUBIC, D, H))
+    rest = RestConfiguration(np.arange(len(X)), np.zeros(len(X), int), X, V0, CUBIC, H, correct)
+    return rest, X
+
+
+def forces(rest, x, E=1e6, nu=0.3):
+    lam, mu = lame(E, nu)
+    n = len(rest.particles)
+    lam_a, mu_a = np.full(n, lam), np.full(n, mu)
+    F = np.zeros((n, 3, 3))
+    P = np.zeros((n, 3, 3))
+    psi = np.zeros(n)
+    deformation_gradient(x, rest.particles, rest.V0, rest.start, rest.index, rest.G, rest.L, F)
+    stvk_stress(F, lam_a, mu_a, P, psi)
+    f = np.zeros_like(x)
+    elastic_force(rest.particles, rest.V0, rest.start, rest.index, rest.G, rest.L, P, f)
+    return f, F, P, lam_a, mu_a
+
+
+def strain_force_scale(rest, X):
+    """Largest force under a 1% uniaxial stretch: the yardstick for 'zero'."""
+    x = X * np.array([1.01, 1.0, 1.0])
+    f, *_ = forces(rest, x)
+    return np.abs(f).max()
+
+
+def rotation(axis, angle):
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def test_rest_state_and_rigid_motions_give_no_force():
+    rest, X = block()
+    scale = strain_force_scale(rest, X)
+    for x in (X.copy(), X + np.array([0.3, -0.2, 1.7]),
+              X @ rotation([1, 2, 3], np.pi / 2).T + 0.1,
+              X @ rotation([0, 0, 1], 2.0).T):
+        f, F, *_ = forces(rest, x)
+        assert np.abs(f).max() / scale < 1e-8
+    # the deformation gradient of a rotation is the rotation, at the surface too
+    R = rotation([1, 2, 3], np.pi / 2)
+    _, F, *_ = forces(rest, X @ R.T)
+    assert np.allclose(F, R, atol=1e-10)
+
+
+def test_without_correction_a_rotation_makes_surface_forces():
+    """Why the kernel-gradient correction is on by default: without it the sum deficiency
+    at the surface turns a rigid rotation into forces of the order of a strain's."""
+    rest, X = block(correct=False)
+    scale = strain_force_scale(rest, X)
+    f, *_ = forces(rest, X @ rotation([1, 2, 3], np.pi / 2).T)
+    assert np.abs(f).max() / scale > 1e-2
+
+
+def test_uniform_stretch_gives_hookean_stress_in_the_interior():
+    """1% stretch along x with nu = 0: P_xx = E * 0.01 within 2% (StVK adds 1.5% at this
+    strain: P = F S with S = E (0.01 + 0.5e-4)), and interior particles feel no net force."""
+    rest, X = block((9, 9, 9))
+    E = 1e6
+    x = X * np.array([1.01, 1.0, 1.0])
+    f, F, P, *_ = forces(rest, x, E=E, nu=0.0)
+    interior = np.all((X > 2.5 * D) & (X < X.max(axis=0) - 2.5 * D), axis=1)
+    assert interior.sum() > 0
+    pxx = P[interior, 0, 0]
+    assert np.allclose(pxx, E * 0.01, rtol=0.02)
+    assert np.abs(f[interior]).max() < 1e-8 * np.abs(f).max()
+    # surface particles are pulled back: the +x face feels a force toward -x
+    face = X[:, 0] > X[:, 0].max() - 0.5 * D
+    assert np.all(f[face, 0] < 0)
+
+
+def test_internal_forces_conserve_momentum():
+    rng = np.random.default_rng(3)
+    rest, X = block()
+    x = X + rng.normal(scale=0.05 * D, size=X.shape)
+    f, *_ = forces(rest, x)
+    assert np.abs(f.sum(axis=0)).max() < 1e-12 * np.abs(f).sum()
+
+
+@pytest.mark.parametrize("correct", [True, False])
+def test_force_is_minus_the_energy_gradient(correct):
+    rng = np.random.default_rng(7)
+    rest, X = block((5, 4, 4), correct)
+    x = X @ rotation([0.3, 1, 0.2], 0.4).T + rng.normal(scale=0.03 * D, size=X.shape)
+    E, nu = 1e6, 0.3
+    f, _, _, lam, mu = forces(rest, x, E, nu)
+    eps = 1e-7 * D
+    for k in rng.choice(len(X), 6, replace=False):
+        for a in range(3):
+            xp, xm = x.copy(), x.copy()
+            xp[k, a] += eps
+            xm[k, a] -= eps
+            fd = -(elastic_energy(rest, xp, lam, mu) - elastic_energy(rest, xm, lam, mu)) / (2 * eps)
+            assert fd == pytest.approx(f[k, a], rel=1e-5, abs=1e-6 * np.abs(f).max())
