@@ -259,7 +259,7 @@ class TimeStep(Pass):
         if dt < sim.rule.min:
             fast = np.argsort(-sim.a2)[:10]
             raise Unstable(f"time step {dt:.3e} s ({which} limit) fell below "
-                           f"simulation.time_step.min = {sim.rule.min:.1e} s "
+                           f"simulation.time_step.min = {sim.rule.min:.3e} s "
                            f"(max speed {v_max:.3g} m/s, max acceleration {a_max:.3g} m/s^2)",
                            "time_step", fast)
         left = sim.t_next_frame - sim.t

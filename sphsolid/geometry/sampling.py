@@ -85,6 +85,13 @@ def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray):
         outside = np.any((idx < 0) | (idx >= container_cells), axis=1)
         if np.any(outside):
             p = lattice.position(idx[np.argmax(outside)])
+            extent = container_cells * lattice.spacing
+            if np.all(idx >= 0) and np.all(p - lattice.origin < extent + lattice.spacing):
+                raise GeometryError(key, f"body {body.name!r} reaches a container face that is "
+                                         f"not a whole number of particle spacings "
+                                         f"({lattice.spacing:g} m) from the lower corner: its "
+                                         f"last layer would sit closer than d to the wall; make "
+                                         f"the container extent a multiple of the spacing")
             raise GeometryError(key, f"body {body.name!r} extends outside the container "
                                      f"({int(outside.sum())} particles, e.g. at {p.round(6).tolist()} m)")
         all_idx.append(idx)

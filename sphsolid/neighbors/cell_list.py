@@ -56,7 +56,17 @@ def _counting_sort(cell, ncells, cell_start, order):
 
 
 @njit(cache=True, parallel=True)
-def _fill_capped(x, first, H2, lo, inv_cell, dims, cell_start, order, cap, rows, counts):
+def _gather_sorted(x, order, xs):
+    """Positions in cell order, so the stencil scan reads memory front to back."""
+    for k in prange(order.shape[0]):
+        j = order[k]
+        xs[k, 0] = x[j, 0]
+        xs[k, 1] = x[j, 1]
+        xs[k, 2] = x[j, 2]
+
+
+@njit(cache=True, parallel=True)
+def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, cell_start, order, cap, rows, counts):
     """One pass over the 27-cell stencil: neighbours of query q go to rows[q*cap : q*cap+cap],
     sorted by index; ``counts[q]`` is the true count even when it exceeds ``cap``."""
     for q in prange(x.shape[0] - first):
@@ -80,11 +90,11 @@ def _fill_capped(x, first, H2, lo, inv_cell, dims, cell_start, order, cap, rows,
                 # the three cells of a stencil row are consecutive in the sorted order
                 row = (z * dims[1] + y) * dims[0]
                 for k in range(cell_start[row + x0], cell_start[row + x1 + 1]):
-                    j = order[k]
-                    ex = xi - x[j, 0]
-                    ey = yi - x[j, 1]
-                    ez = zi - x[j, 2]
+                    ex = xi - xs[k, 0]
+                    ey = yi - xs[k, 1]
+                    ez = zi - xs[k, 2]
                     if ex * ex + ey * ey + ez * ez < H2:
+                        j = order[k]
                         if c < cap:
                             # insertion into the sorted row (short and nearly sorted): the
                             # order is then plain index order, independent of the grid
@@ -125,6 +135,7 @@ class CellList:
         self.inv_cell = 1.0 / self.cell_size
         self._cell = np.empty(0, dtype=np.int64)
         self._order = np.empty(0, dtype=np.int64)
+        self._xs = np.empty((0, 3), dtype=np.float64)
         self._cell_start = np.zeros(self.ncells + 1, dtype=np.int64)
         self._counts = np.empty(0, dtype=np.int64)
         self.start = np.zeros(1, dtype=np.int64)
@@ -148,16 +159,18 @@ class CellList:
         if self._cell.shape[0] != n:
             self._cell = np.empty(n, dtype=np.int64)
             self._order = np.empty(n, dtype=np.int64)
+            self._xs = np.empty((n, 3), dtype=np.float64)
         if self._counts.shape[0] != m:
             self._counts = np.empty(m, dtype=np.int64)
             self.start = np.zeros(m + 1, dtype=np.int64)
         H2 = self.H * self.H
         _assign_cells(x, self.lo, self.inv_cell, self.dims, self._cell)
         _counting_sort(self._cell, self.ncells, self._cell_start, self._order)
+        _gather_sorted(x, self._order, self._xs)
         while True:
             if self._rows.shape[0] < m * self.cap:
                 self._rows = np.empty(m * self.cap, dtype=np.int32)
-            _fill_capped(x, first, H2, self.lo, self.inv_cell, self.dims, self._cell_start,
+            _fill_capped(x, self._xs, first, H2, self.lo, self.inv_cell, self.dims, self._cell_start,
                          self._order, self.cap, self._rows, self._counts)
             most = int(self._counts.max()) if m else 0
             if most <= self.cap:
