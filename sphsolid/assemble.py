@@ -155,7 +155,7 @@ def assemble(scene, file="") -> Assembly:
     lattice = Lattice(origin=lo, spacing=d)
     cells = np.floor((hi - lo) / d + 1e-9).astype(np.int64)
     try:
-        positions = sample_bodies(scene.bodies, lattice, cells)
+        positions = sample_bodies(scene.bodies, lattice, cells, hi)
     except GeometryError as exc:
         raise SceneError(file, exc.key, exc.message) from None
     materials = {m.name: (i, m) for i, m in enumerate(scene.materials)}

@@ -73,7 +73,7 @@ def sample_body(body, lattice: Lattice, key: str) -> np.ndarray:
     return idx
 
 
-def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray):
+def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, container_upper):
     """Sample all bodies; refuse bodies outside the container or overlapping each other.
 
     Returns a list of (M_b, 3) position arrays [m], one per body.
@@ -85,8 +85,8 @@ def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray):
         outside = np.any((idx < 0) | (idx >= container_cells), axis=1)
         if np.any(outside):
             p = lattice.position(idx[np.argmax(outside)])
-            extent = container_cells * lattice.spacing
-            if np.all(idx >= 0) and np.all(p - lattice.origin < extent + lattice.spacing):
+            beyond = lattice.position(idx[outside])
+            if np.all(idx >= 0) and np.all(beyond < np.asarray(container_upper)):
                 raise GeometryError(key, f"body {body.name!r} reaches a container face that is "
                                          f"not a whole number of particle spacings "
                                          f"({lattice.spacing:g} m) from the lower corner: its "
