@@ -1,0 +1,140 @@
+"""The paper's duck scenes at half resolution (d = 2 cm), checked against physics
+(physics.md §9.7, §9.9): the heavy duck sinks and comes to rest on the bottom with no water
+inside it, the light duck floats about 10% submerged, the duck under the stream deforms
+and recovers; no NaN, no particle escapes, the water volume drifts less than 1%."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphsolid.assemble import assemble
+from sphsolid.geometry.mesh import load_closed_mesh, winding_numbers
+from sphsolid.scene import load_scene
+from sphsolid.simulation import Simulation
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+pytestmark = pytest.mark.slow
+D = 0.02
+
+
+def make_sim(name, overrides=()):
+    path = SCENES / name
+    scene = load_scene(path, [f"simulation.particle_spacing={D}", *overrides])
+    sim = Simulation(scene, assemble(scene, path))
+    sim.refresh_fields()
+    return scene, sim
+
+
+def rigid_fit(X, x):
+    """Rotation R and translation t minimising |R X + t - x| (Kabsch)."""
+    cX, cx = X.mean(axis=0), x.mean(axis=0)
+    U, _, Vt = np.linalg.svd((X - cX).T @ (x - cx))
+    S = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ S @ U.T
+    return R, cx - R @ cX
+
+
+def shape_error(X, x):
+    """Largest distance of a particle from where the rigidly moved rest shape puts it [m]."""
+    R, t = rigid_fit(X, x)
+    return float(np.linalg.norm(x - (X @ R.T + t), axis=1).max())
+
+
+def water_volume(s, water):
+    return float(np.sum(s.mass[water] / s.density[water]))
+
+
+def health(sim, water, v0):
+    s = sim.state
+    assert np.all(np.isfinite(s.x[s.moving])) and np.all(np.isfinite(s.v[s.moving]))
+    lo, hi = sim.box_lo, sim.box_hi
+    assert np.all((s.x[s.moving] >= lo - 1e-12) & (s.x[s.moving] <= hi + 1e-12))
+    drift = water_volume(s, water) / v0 - 1.0
+    return drift
+
+
+def test_duck_sink_reaches_the_bottom_and_rests_with_no_water_inside():
+    scene, sim = make_sim("duck_sink.toml", ["simulation.end_time=2.5"])
+    s = sim.state
+    duck = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
+    water = s.n_boundary + np.nonzero(s.body[s.moving] == 0)[0]
+    X = s.x[duck].copy()
+    v0 = water_volume(s, water)
+    speeds = []
+    for k in range(1, 26):
+        sim.advance_to(0.1 * k)
+        speeds.append(float(np.linalg.norm(s.v[duck].mean(axis=0))))
+    drift = health(sim, water, v0)
+    bottom = s.x[duck, 2].min()
+    # water inside the duck: inside the rigidly moved duck mesh, shrunk by one spacing
+    v, f = load_closed_mesh(scene.bodies[1].file, 1.0, scene.bodies[1].translate)
+    import trimesh
+
+    m = trimesh.Trimesh(v, f, process=False)
+    shrunk = v - D * m.vertex_normals
+    R, t = rigid_fit(X, s.x[duck])
+    inside = winding_numbers(s.x[water], shrunk @ R.T + t, f) > 0.5
+    print(f"duck_sink: lowest duck particle {bottom * 100:.2f} cm above the floor, duck speed "
+          f"{speeds[-1]:.4f} m/s at {sim.t:.1f} s (max {max(speeds):.2f}), water inside "
+          f"{int(inside.sum())}, water volume drift {drift:+.3%}, shape error "
+          f"{shape_error(X, s.x[duck]) / D:.2f} d")
+    assert bottom < 1.5 * D
+    assert speeds[-1] < 0.05
+    assert inside.sum() == 0
+    assert abs(drift) < 0.01
+
+
+def test_duck_float_floats_about_ten_percent_submerged():
+    scene, sim = make_sim("duck_float.toml", ["simulation.end_time=2.0"])
+    s = sim.state
+    duck = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
+    water = s.n_boundary + np.nonzero(s.body[s.moving] == 0)[0]
+    v0 = water_volume(s, water)
+    X = s.x[duck].copy()
+    layer = np.sum(np.abs(X[:, 2] - X[:, 2].min()) < 1e-9) / len(duck)  # lowest layer's share
+    fractions = []
+    for k in range(1, 21):
+        sim.advance_to(0.1 * k)
+        if sim.t < 1.0 - 1e-9:
+            continue
+        xw = s.x[water]
+        R = np.linalg.norm(xw[:, :2] - s.x[duck, :2].mean(axis=0), axis=1)
+        surface = np.percentile(xw[R > 0.12, 2], 99) + 0.5 * D
+        fractions.append(np.mean(s.x[duck, 2] < surface))
+    drift = health(sim, water, v0)
+    frac = float(np.mean(fractions))
+    print(f"duck_float: submerged fraction {frac:.3f} (Archimedes 0.100, one layer = "
+          f"{layer:.3f}), top {s.x[duck, 2].max() * 100:.1f} cm vs surface "
+          f"{surface * 100:.1f} cm, water volume drift {drift:+.3%}")
+    assert abs(frac - 0.1) <= layer
+    assert s.x[duck, 2].max() > surface  # its top is above the water
+    assert abs(drift) < 0.01
+
+
+def test_duck_stream_deforms_the_duck_which_recovers():
+    # the jet stops after 400 particles (0.9 s at this resolution); then the water drains
+    scene, sim = make_sim("duck_stream.toml", ["simulation.end_time=2.0",
+                                               "emitters[0].max_particles=400"])
+    s = sim.state
+    duck = s.n_boundary + np.nonzero(s.body[s.moving] == 0)[0]
+    X = s.x[duck].copy()
+    errs, ts = [], []
+    for k in range(1, 41):
+        sim.advance_to(0.05 * k)
+        errs.append(shape_error(X, s.x[duck]))
+        ts.append(sim.t)
+    s = sim.state
+    water = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
+    assert len(water) == 400
+    assert np.all(np.isfinite(s.x[s.moving]))
+    errs = np.array(errs)
+    peak = float(errs.max())
+    final = float(errs[-1])
+    print(f"duck_stream: peak shape error {peak * 1e3:.2f} mm at t = {ts[int(errs.argmax())]:.2f} s, "
+          f"final {final * 1e3:.2f} mm (d = {D * 1e3:.0f} mm); duck speed "
+          f"{np.linalg.norm(s.v[duck].mean(axis=0)):.4f} m/s")
+    assert peak > 1e-4        # the jet dents it measurably
+    assert final < 0.5 * peak  # and it springs back
+    assert final < 0.25 * D
