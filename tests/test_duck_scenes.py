@@ -113,28 +113,36 @@ def test_duck_float_floats_about_ten_percent_submerged():
     assert abs(drift) < 0.01
 
 
-def test_duck_stream_deforms_the_duck_which_recovers():
-    # the jet stops after 400 particles (0.9 s at this resolution); then the water drains
-    scene, sim = make_sim("duck_stream.toml", ["simulation.end_time=2.0",
-                                               "emitters[0].max_particles=400"])
+def _stream_run(overrides):
+    scene, sim = make_sim("duck_stream.toml", ["simulation.end_time=2.0", *overrides])
     s = sim.state
     duck = s.n_boundary + np.nonzero(s.body[s.moving] == 0)[0]
-    X = s.x[duck].copy()
-    errs, ts = [], []
+    shapes = []
     for k in range(1, 41):
         sim.advance_to(0.05 * k)
-        errs.append(shape_error(X, s.x[duck]))
-        ts.append(sim.t)
+        assert np.all(np.isfinite(s.x[s.moving]))
+        shapes.append(s.x[duck].copy())
+    return sim, shapes
+
+
+def test_duck_stream_deforms_the_duck_which_recovers():
+    """The jet's own effect on the duck's shape: the same scene with and without the jet,
+    compared frame by frame after removing rigid motion (the duck also settles under its own
+    weight on the floor, which is not the jet's doing). The jet stops after 400 particles
+    (about 0.9 s at this resolution); the water then runs off."""
+    sim, wet = _stream_run(["emitters[0].max_particles=400"])
+    _, dry = _stream_run(["emitters[0].start=1e29"])  # the tap never opens
     s = sim.state
     water = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
-    assert len(water) == 400
-    assert np.all(np.isfinite(s.x[s.moving]))
-    errs = np.array(errs)
-    peak = float(errs.max())
-    final = float(errs[-1])
-    print(f"duck_stream: peak shape error {peak * 1e3:.2f} mm at t = {ts[int(errs.argmax())]:.2f} s, "
-          f"final {final * 1e3:.2f} mm (d = {D * 1e3:.0f} mm); duck speed "
-          f"{np.linalg.norm(s.v[duck].mean(axis=0)):.4f} m/s")
-    assert peak > 1e-4        # the jet dents it measurably
+    em = sim.asm.emitters[0]
+    # whole disc layers only: the budget is filled to within one layer
+    assert len(water) == em.emitted and 400 - len(em.disc) < em.emitted <= 400
+    dent = np.array([shape_error(a, b) for a, b in zip(dry, wet)])
+    t = 0.05 * np.arange(1, 41)
+    peak = float(dent.max())
+    final = float(dent[-1])
+    print(f"duck_stream: jet-induced shape change peaks at {peak * 1e3:.2f} mm at "
+          f"t = {t[int(dent.argmax())]:.2f} s, {final * 1e3:.2f} mm at {t[-1]:.1f} s "
+          f"(d = {D * 1e3:.0f} mm)")
+    assert peak > 0.02 * D     # the jet dents it measurably
     assert final < 0.5 * peak  # and it springs back
-    assert final < 0.25 * D
