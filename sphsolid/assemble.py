@@ -179,6 +179,7 @@ def assemble(scene, file="") -> Assembly:
                             np.array(np.meshgrid(*zip(lo, hi))).T.reshape(-1, 3)))
     nu_max = 0.0
     for b, (body, p) in enumerate(zip(scene.bodies, positions)):
+        p = _cell_ordered(p, lo - (c.layers + 1) * d, H)
         mi, mat = materials[body.material]
         m = mat.density / delta0
         k = Kind.FLUID if mat.kind == "fluid" else Kind.SOLID
@@ -209,6 +210,13 @@ def assemble(scene, file="") -> Assembly:
                     box_lo=lo.copy(), box_hi=hi.copy(), walled=walled,
                     grid_lo=lo - margin, grid_hi=hi + margin, rest=rest, lame_lambda=lam,
                     lame_mu=mu, p_wave_max=cp, held=held, emitters=emitters)
+
+
+def _cell_ordered(p: np.ndarray, origin, H: float) -> np.ndarray:
+    """The body's particles sorted by the H-sized cell they lie in (z, then y, then x, as the
+    cell list numbers its cells), so that neighbours sit close together in memory."""
+    cell = np.floor((p - origin) / H).astype(np.int64)
+    return p[np.lexsort((p[:, 0], cell[:, 0], cell[:, 1], cell[:, 2]))]
 
 
 def _solids(scene, state, kernels, H, delta0):

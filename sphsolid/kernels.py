@@ -152,7 +152,3 @@ def lattice_sum(kid, d, H):
                 s += w(kid, r, H)
     return s
 
-
-def evaluate(kid: int, r: np.ndarray, H: float) -> np.ndarray:
-    """Vectorised kernel value for plotting and tests."""
-    return np.array([w(kid, float(x), H) for x in np.ravel(r)]).reshape(np.shape(r))

@@ -97,19 +97,7 @@ class ParticleState:
             getattr(self, k)[start:] = val
         return slice(start, start + m)
 
-    def permute(self, order: np.ndarray) -> None:
-        """Reorder every per-particle array by ``order`` (new[i] = old[order[i]])."""
-        order = np.asarray(order)
-        if order.shape != (self.n,):
-            raise ValueError("permutation must cover every particle")
-        for k in FIELDS:
-            arr = getattr(self, k)
-            arr[:] = arr[order]
-
     @property
     def moving(self) -> slice:
         """Index range of the particles that move (fluid and solid)."""
         return slice(self.n_boundary, self.n)
-
-    def copy_arrays(self) -> dict:
-        return {k: getattr(self, k).copy() for k in FIELDS}

@@ -120,7 +120,9 @@ def _stream_run(overrides):
     shapes = []
     for k in range(1, 41):
         sim.advance_to(0.05 * k)
-        assert np.all(np.isfinite(s.x[s.moving]))
+        x = s.x[s.moving]
+        assert np.all(np.isfinite(x))
+        assert np.all((x >= sim.box_lo - 1e-12) & (x <= sim.box_hi + 1e-12))
         shapes.append(s.x[duck].copy())
     return sim, shapes
 
@@ -137,12 +139,20 @@ def test_duck_stream_deforms_the_duck_which_recovers():
     em = sim.asm.emitters[0]
     # whole disc layers only: the budget is filled to within one layer
     assert len(water) == em.emitted and 400 - len(em.disc) < em.emitted <= 400
+    # the jet's water is mostly film and spray, whose free-surface particles read low
+    # densities from their truncated kernels; its volume is judged on the particles with a
+    # full neighbourhood (at least 80% of a lattice's 27): volume change = 1 - <rho/rho0>
+    counts = np.diff(sim.start)[water - s.n_boundary]
+    full = water[counts >= 0.8 * 27]
+    drift = 1.0 - float(np.mean(s.density[full] / s.rest_density[full]))
     dent = np.array([shape_error(a, b) for a, b in zip(dry, wet)])
     t = 0.05 * np.arange(1, 41)
     peak = float(dent.max())
     final = float(dent[-1])
     print(f"duck_stream: jet-induced shape change peaks at {peak * 1e3:.2f} mm at "
           f"t = {t[int(dent.argmax())]:.2f} s, {final * 1e3:.2f} mm at {t[-1]:.1f} s "
-          f"(d = {D * 1e3:.0f} mm)")
+          f"(d = {D * 1e3:.0f} mm); water volume drift {drift:+.3%} over {len(full)} "
+          f"particles with full neighbourhoods")
+    assert abs(drift) < 0.01
     assert peak > 0.02 * D     # the jet dents it measurably
     assert final < 0.5 * peak  # and it springs back
