@@ -101,10 +101,12 @@ def test_hydrostatic_tank_pressure():
     """After the gravity ramp and settling, the time-averaged pressure is within 5% of
     rho0 g depth (relative to rho0 g H_w) over the middle 80% of the depth.
 
-    scenes/hydrostatic_tank.toml at d = 0.02 m (15 layers deep); averaged over
-    t = 2.5 .. 3.5 s. Measured: errors +2.7% (bottom bins) to -0.2% (top)."""
+    scenes/hydrostatic_tank.toml at d = 0.0125 m (24 layers deep); averaged over
+    t = 2.5 .. 3.5 s. Measured: +2.8% (bottom bin) to +0.2% (top bin). At d = 0.02 m
+    (15 layers) the errors reach 2.7-4.6% depending on when the initial lattice collapses
+    into a disordered packing, too close to the bound for a test."""
     rho0, g, Hw = 1000.0, 9.81, 0.3
-    sim = make_sim("hydrostatic_tank.toml", ["simulation.particle_spacing=0.02"])
+    sim = make_sim("hydrostatic_tank.toml", ["simulation.particle_spacing=0.0125"])
     s = sim.state
     edges = np.linspace(0.1 * Hw, 0.9 * Hw, 9)
     sums = np.zeros((len(edges) - 1, 2))
