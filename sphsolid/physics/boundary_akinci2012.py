@@ -22,7 +22,10 @@ wall sheet has tunnelled through the wall and stops the run.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 
 from ..kernels import w
 from ..neighbors import CellList
@@ -70,12 +73,16 @@ def akinci_volumes(xb: np.ndarray, kid: int, H: float) -> np.ndarray:
     return _volumes(xb, start, index, kid, H)
 
 
+@njit(cache=True, parallel=True)
 def _volumes(xb, start, index, kid, H):
-    out = np.empty(len(xb))
-    for i in range(len(xb)):
-        nb = index[start[i]:start[i + 1]]
-        r = np.linalg.norm(xb[nb] - xb[i], axis=1)
-        out[i] = 1.0 / sum(w(kid, float(ri), H) for ri in r)
+    out = np.empty(xb.shape[0])
+    for i in prange(xb.shape[0]):
+        s = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            s += w(kid, math.sqrt((xb[i, 0] - xb[j, 0]) ** 2 + (xb[i, 1] - xb[j, 1]) ** 2
+                                  + (xb[i, 2] - xb[j, 2]) ** 2), H)
+        out[i] = 1.0 / s
     return out
 
 
