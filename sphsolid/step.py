@@ -266,7 +266,9 @@ class TimeStep(Pass):
         if dt >= left:
             dt, which = left, "frame"
         elif dt > 0.5 * left:
-            dt = 0.5 * left  # two even steps instead of one full step and a sliver
+            # two even steps instead of one full step and a sliver; counted under its own
+            # name so that run.json's limited_by says why the step was shorter than its limit
+            dt, which = 0.5 * left, "frame_split"
         sim.dt = dt
         sim.dt_limit = which
         sim.v_max = v_max
