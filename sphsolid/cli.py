@@ -138,19 +138,22 @@ def cmd_run(args) -> int:
     progress.message(f"sphsolid: {args.scene} -> {out}: {asm.state.n - asm.state.n_boundary} "
                      f"particles, {asm.state.n_boundary} wall particles; "
                      f"passes: {', '.join(sim.pass_names)}")
-    run = Run(sim, out, dump_scene(scene), progress)
     previous = signal.signal(signal.SIGTERM, _sigterm)
+    run = None
     try:
+        run = Run(sim, out, dump_scene(scene), progress)
         run.execute()
     except Unstable as exc:
         f = run.failure
+        dump = f"; dump in {out / f['dump']}" if f["particle_ids"] else ""
         _err(f"{args.scene}: unstable at t = {f['time']:.6g} s, step {f['step']}: {exc} "
              f"[quantity: {f['quantity']}; particle ids {f['particle_ids'][:10]}"
-             f"{' ...' if len(f['particle_ids']) > 10 else ''}]; dump in {out / f['dump']}; "
+             f"{' ...' if len(f['particle_ids']) > 10 else ''}]{dump}; "
              f"{len(run.frames)} finished frames kept in {out}")
         return EXIT_UNSTABLE
     except KeyboardInterrupt:
-        _err(f"interrupted at t = {sim.t:.6g} s; {len(run.frames)} finished frames kept in {out}")
+        kept = len(run.frames) if run is not None else 0
+        _err(f"interrupted at t = {sim.t:.6g} s; {kept} finished frames kept in {out}")
         return EXIT_INTERRUPTED
     except OSError as exc:
         _err(f"cannot write output: {exc}")
