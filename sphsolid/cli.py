@@ -47,24 +47,19 @@ def _set_threads(n: int) -> None:
     numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
 
 
-def _limits_at_start(scene, asm):
-    """The first time step, estimated with the expected speed and gravity: (dt, limit)."""
+def _limits_at_start(scene, asm, passes):
+    """The first time step as the passes' own limits give it, with the expected speed and
+    |g| standing in for the flow's: (dt, binding limit, every limit)."""
+    from types import SimpleNamespace
+
     rule = scene.simulation.time_step
-    h = asm.h
-    g = math.sqrt(sum(x * x for x in scene.simulation.gravity))
+    probe = SimpleNamespace(rule=rule, h=asm.h)
     v = asm.expected_max_speed or 0.0
+    g = math.sqrt(sum(x * x for x in scene.simulation.gravity))
     limits = {"max": rule.max}
-    if asm.c is not None:
-        limits["acoustic_cfl"] = rule.cfl * h / (asm.c + v)
-    if g > 0:
-        limits["force"] = rule.force_factor * math.sqrt(h / g)
-    nu = asm.nu_max if scene.physics.viscosity is not None else 0.0
-    if scene.physics.artificial_viscosity is not None and asm.c:
-        nu = max(nu, scene.physics.artificial_viscosity.alpha * h * asm.c / 10.0)
-    if nu > 0:
-        limits["viscous"] = rule.viscous_factor * h * h / nu
-    if asm.rest is not None:
-        limits["elastic"] = rule.cfl * h / (asm.p_wave_max + v)
+    for p in passes:
+        for name, value in p.dt_limits(probe, v, g):
+            limits[name] = min(value, limits.get(name, math.inf))
     which = min(limits, key=limits.get)
     return limits[which], which, limits
 
@@ -90,13 +85,13 @@ def cmd_validate(args) -> int:
               f"linear EOS k = c^2 = {asm.c ** 2:.4g} m^2/s^2")
     else:
         print("speed of sound   none: the scene has no [physics.pressure]")
-    dt, which, limits = _limits_at_start(scene, asm)
+    passes = build_passes(scene, asm)
+    dt, which, limits = _limits_at_start(scene, asm, passes)
     detail = ", ".join(f"{k} {v:.3e} s" for k, v in sorted(limits.items(), key=lambda kv: kv[1]))
     frames = frame_times(scene.simulation.end_time, scene.simulation.fps)
     print(f"time step        ~{dt:.3e} s, set by the {which} limit ({detail})")
     print(f"frames           {len(frames)} ({scene.simulation.fps:g} fps over "
           f"{scene.simulation.end_time:g} s), ~{(1.0 / scene.simulation.fps) / dt:.0f} steps per frame")
-    passes = build_passes(scene, asm)
     print(f"passes           {', '.join(p.name for p in passes)}")
     mem = asm.memory_bytes()
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")
