@@ -47,15 +47,18 @@ _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -
 @njit(cache=True, inline="always")
 def w(kid, r, H):
     """Kernel value W(r) [1/m^3]."""
-    if r >= H:
-        return 0.0
     if kid == CUBIC:
+        # both pieces, then selects: no data-dependent branch in the pair loops (the
+        # q <= 1/2 test goes either way from one neighbour to the next); same values
         q = r / H
         k = 8.0 / (_PI * H * H * H)
-        if q <= 0.5:
-            return k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
         t = 1.0 - q
-        return 2.0 * k * t * t * t
+        inner = k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+        outer = 2.0 * k * t * t * t
+        val = inner if q <= 0.5 else outer
+        return val if r < H else 0.0
+    if r >= H:
+        return 0.0
     if kid == POLY6:
         t = H * H - r * r
         return 315.0 / (64.0 * _PI * H**9) * t * t * t
@@ -73,15 +76,16 @@ def w(kid, r, H):
 @njit(cache=True, inline="always")
 def dw(kid, r, H):
     """Radial derivative W'(r) [1/m^4] (<= 0 for all kernels used for gradients)."""
+    if kid == CUBIC:
+        q = r / H  # branch-free, as in w()
+        c = 48.0 / (_PI * H**4)
+        t = 1.0 - q
+        inner = c * q * (3.0 * q - 2.0)
+        outer = -c * t * t
+        val = inner if q <= 0.5 else outer
+        return val if r < H else 0.0
     if r >= H:
         return 0.0
-    if kid == CUBIC:
-        q = r / H
-        c = 48.0 / (_PI * H**4)
-        if q <= 0.5:
-            return c * q * (3.0 * q - 2.0)
-        t = 1.0 - q
-        return -c * t * t
     if kid == POLY6:
         t = H * H - r * r
         return -945.0 / (32.0 * _PI * H**9) * r * t * t
@@ -99,6 +103,12 @@ def dw(kid, r, H):
 @njit(cache=True, inline="always")
 def grad_factor(kid, r, H):
     """``W'(r)/r`` so that ``grad_i W_ij = grad_factor * x_ij``; 0 for coincident points."""
+    if kid == CUBIC:
+        # 0 beyond H (dw); coincident points by selects, not a branch: divide by H instead
+        # of 0 there and discard the result
+        near = r < _R_EPS * H
+        g = dw(kid, r, H) / (H if near else r)
+        return 0.0 if near else g
     if r < _R_EPS * H or r >= H:
         return 0.0
     return dw(kid, r, H) / r

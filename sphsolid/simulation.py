@@ -100,6 +100,10 @@ class Simulation:
         st["limits"][self.dt_limit] = st["limits"].get(self.dt_limit, 0) + 1
 
     def advance_to(self, t_end: float) -> None:
+        # a fresh neighbour superset at every frame start, where a resumed run starts too:
+        # the lists' order (round-off in the sums) is then the same whether or not the run
+        # was stopped and resumed (neighbors/cell_list.py)
+        self.cells.invalidate()
         self.t_next_frame = t_end
         while self.t < t_end:
             self.step()

@@ -265,5 +265,7 @@ def test_cell_list_and_brute_force_give_the_same_density(tmp_path):
     vol = s.volume.copy()
     compute_density(DENSITY_MODELS[scene.simulation.density_model], asm.kernels.value, asm.H,
                     s.n_boundary, s.x, s.mass, s.rest_density, vol, start, index, b)
-    np.testing.assert_array_equal(a[s.n_boundary:], b[s.n_boundary:])
+    # the cell list lists neighbours in its stencil order, the brute force in index order:
+    # the same sums in another order, equal to round-off (a 30-term sum: ~1e-15)
+    np.testing.assert_allclose(a[s.n_boundary:], b[s.n_boundary:], rtol=1e-13, atol=0.0)
     assert isinstance(sim.cells, CellList)

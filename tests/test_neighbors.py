@@ -2,7 +2,9 @@
 
 Contract (sphsolid/neighbors/__init__.py): for query particles i in [first, n) the
 neighbours are ``index[start[i - first]:start[i - first + 1]]``: every j in [0, n) with
-``|x_i - x_j| < H`` (strictly), self included, in ascending index order.
+``|x_i - x_j| < H`` (strictly), self included, once. The oracle lists them in ascending
+index order, the cell list in its stencil order (deterministic, not sorted), so the cell
+list's rows are sorted before the comparison.
 """
 from __future__ import annotations
 
@@ -38,16 +40,25 @@ def check_contract(x, H, first, start, index):
         np.testing.assert_array_equal(nb, np.nonzero(r2 < H * H)[0])
 
 
-def assert_same(x, H, first=0, cl=None):
+def sorted_rows(start, index):
+    """Each query's neighbours in ascending order (the oracle's order)."""
+    out = np.array(index, copy=True)
+    for q in range(len(start) - 1):
+        out[start[q]:start[q + 1]].sort()
+    return out
+
+
+def assert_same(x, H, first=0, cl=None, reaches=(1, 2, 3)):
+    """The cell list's lists (as built by ``cl``, or by fresh grids of every stencil reach)
+    hold exactly the oracle's pairs. Returns the last build's (start, index), unsorted."""
     x = np.ascontiguousarray(x, dtype=np.float64)
-    if cl is None:
-        cl = CellList(LO, HI, H)
-    start, index = copy_csr(cl.build(x, first))
     bs, bi = brute_force_neighbors(x, H, first)
     check_contract(x, H, first, bs, bi)
-    np.testing.assert_array_equal(start, bs)
-    np.testing.assert_array_equal(index, bi)
-    assert index.dtype == bi.dtype
+    for c in ([cl] if cl is not None else [CellList(LO, HI, H, reach=r) for r in reaches]):
+        start, index = copy_csr(c.build(x, first))
+        np.testing.assert_array_equal(start, bs)
+        np.testing.assert_array_equal(sorted_rows(start, index), bi)
+        assert index.dtype == bi.dtype
     return start, index
 
 
@@ -109,19 +120,24 @@ def test_points_on_cell_faces_spacing_H():
     cl = CellList(LOB, HIB, HB)
     # cells are made 1e-9 wider than H (the fix for pairs just under H), so the lattice
     # planes sit a hair inside each cell: the strict-< decisions below must still be exact
-    assert cl.cell_size > HB
+    assert cl.cell_size * cl.reach > HB
     start, index = assert_same(x, HB, cl=cl)
     # with |x_i - x_j| = H excluded and the next sites at sqrt(2) H, each point sees only itself
     np.testing.assert_array_equal(np.diff(start), 1)
     np.testing.assert_array_equal(index, np.arange(len(x)))
+    # the same with full-width cells (a 27-cell stencil)
+    assert_same(x, HB, cl=CellList(LOB, HIB, HB, reach=1))
     # and a hair above H every axis neighbour is found
-    start2, _ = assert_same(x, HB * (1 + 1e-12), cl=CellList(LOB, HIB, HB * (1 + 1e-12)))
-    assert np.max(np.diff(start2)) == 7
+    for reach in (1, 2):
+        start2, _ = assert_same(x, HB * (1 + 1e-12),
+                                cl=CellList(LOB, HIB, HB * (1 + 1e-12), reach=reach))
+        assert np.max(np.diff(start2)) == 7
 
 
-def test_points_on_cell_faces_spacing_half_H():
+@pytest.mark.parametrize("reach", [1, 2, 3])
+def test_points_on_cell_faces_spacing_half_H(reach):
     x = exact_lattice(0.5 * HB)
-    start, index = assert_same(x, HB, cl=CellList(LOB, HIB, HB))
+    start, index = assert_same(x, HB, cl=CellList(LOB, HIB, HB, reach=reach))
     # interior site: itself, 6 at H/2, 12 at H/sqrt(2), 8 at sqrt(3) H/2 (< H); 2 steps = H excluded
     assert np.max(np.diff(start)) == 27
 
@@ -135,10 +151,11 @@ def test_points_on_cell_faces_decimal_spacing():
 
 
 def test_points_on_cell_faces_shifted_order():
-    """Same lattice, shuffled order: neighbour lists are still in ascending index order."""
+    """Same lattice, shuffled order: the lists still hold exactly the oracle's pairs."""
     x = exact_lattice(0.5 * HB)
     x = x[np.random.default_rng(5).permutation(len(x))]
-    assert_same(x, HB, cl=CellList(LOB, HIB, HB))
+    for reach in (1, 2):
+        assert_same(x, HB, cl=CellList(LOB, HIB, HB, reach=reach))
 
 
 def test_points_on_upper_faces_and_outside_grid():
@@ -148,23 +165,25 @@ def test_points_on_upper_faces_and_outside_grid():
     g = np.meshgrid(*k, indexing="ij")
     x = LOB + np.stack([a.ravel() for a in g], axis=1) * (0.5 * HB)
     x = np.concatenate([x, exact_lattice(0.5 * HB)])
-    cl = CellList(LOB, HIB, HB)
-    assert_same(x, HB, cl=cl)
-    rng = np.random.default_rng(17)
-    y = rng.uniform(LOB - 1.5 * HB, HIB + 1.5 * HB, size=(3000, 3))
-    assert_same(y, HB, cl=cl)
+    for reach in (1, 2):
+        cl = CellList(LOB, HIB, HB, reach=reach)
+        assert_same(x, HB, cl=cl)
+        rng = np.random.default_rng(17)
+        y = rng.uniform(LOB - 1.5 * HB, HIB + 1.5 * HB, size=(3000, 3))
+        assert_same(y, HB, cl=cl)
 
 
 def test_pair_just_below_H_across_cell_boundary():
     """Two points 0.09999999999999998 m apart (< H = 0.1 m) on a grid whose cells are exactly
     H wide: (x - lo) * inv_cell rounds 0.8999999999999999 * 10.0 up to 9.0, so the points land
     in cells 7 and 9 and the 27-cell stencil misses the pair, which the brute force finds.
-    (Package bug, reported: cells exactly H wide leave no room for rounding.)"""
+    (Package bug, reported: cells exactly H wide leave no room for rounding.) The same holds
+    for half-width cells and the 125-cell stencil."""
     Hs = 0.1
-    cl = CellList([0.0, 0.0, 0.0], [1.0, 0.3, 0.3], Hs)
     x = np.array([[0.7999999999999999, 0.15, 0.15], [0.8999999999999999, 0.15, 0.15]])
     assert np.sum((x[0] - x[1]) ** 2) < Hs * Hs
-    assert_same(x, Hs, cl=cl)
+    for reach in (1, 2):
+        assert_same(x, Hs, cl=CellList([0.0, 0.0, 0.0], [1.0, 0.3, 0.3], Hs, reach=reach))
 
 
 def test_coincident_points():
@@ -196,7 +215,7 @@ def test_around():
     x = clustered_points(9) * 3.0 - 0.5   # points well outside [LO, HI], some negative
     cl = CellList.around(x, H)
     assert np.all(cl.lo <= x.min(axis=0))
-    assert cl.cell_size >= H
+    assert cl.cell_size * cl.reach >= H
     assert_same(x, H, cl=cl)
     assert_same(x, H, first=100, cl=cl)
 
@@ -206,7 +225,7 @@ def test_around_non_cubic_extent():
     rng = np.random.default_rng(10)
     x = rng.uniform([0, 0, 0], [1.0, 0.13, 0.05], size=(2500, 3))
     cl = CellList.around(x, H)
-    assert cl.cell_size >= H
+    assert cl.cell_size * cl.reach >= H
     assert_same(x, H, cl=cl)
 
 
@@ -251,7 +270,7 @@ def _thread_comparison():
         np.testing.assert_array_equal(i, results[0][1])
     bs, bi = brute_force_neighbors(x, H, 50)
     np.testing.assert_array_equal(results[0][0], bs)
-    np.testing.assert_array_equal(results[0][1], bi)
+    np.testing.assert_array_equal(sorted_rows(*results[0]), bi)
     # with a Verlet skin: the filtered superset, also the same for 1 and 2 threads
     moved = x + np.random.default_rng(3).normal(scale=0.02 * H, size=x.shape)
     skinned = []
@@ -264,7 +283,8 @@ def _thread_comparison():
     bs, bi = brute_force_neighbors(moved, H, 50)
     for s, i in skinned:
         np.testing.assert_array_equal(s, bs)
-        np.testing.assert_array_equal(i, bi)
+        np.testing.assert_array_equal(i, skinned[0][1])  # same order for 1 and 2 threads
+        np.testing.assert_array_equal(sorted_rows(s, i), bi)
 
 
 def test_thread_count_independent(restore_threads):
@@ -319,3 +339,30 @@ def test_verlet_skin_gives_the_exact_lists_along_a_trajectory(skin):
     assert_same(x[:-10], H, first=50, cl=cl)    # another first
     assert cl.searches == n + 2
 
+
+
+def test_invalidated_superset_gives_the_lists_of_a_fresh_grid():
+    """The resume guarantee (the simulation invalidates at every frame start, where a
+    resumed run starts): after ``invalidate`` the lists, order included, are those of a new
+    grid that first sees the same positions, however the old superset came about."""
+    rng = np.random.default_rng(31)
+    x0 = np.concatenate([uniform_points(1500, 32), clustered_points(33)])
+    walk = [x0]
+    for _ in range(3):  # steps of 0.004 H per axis: at most ~0.02 H each, well inside skin/2
+        walk.append(np.clip(walk[-1] + rng.normal(scale=0.004 * H, size=x0.shape), LO, HI - 1e-12))
+    walk = walk[1:]
+    run = CellList(LO, HI, H, skin=0.25 * H)
+    run.build(x0, 100)
+    run.build(walk[0], 100)        # filtered from the superset of x0
+    run.invalidate()
+    run.build(walk[1], 100)        # a frame start: the superset is searched at walk[1]
+    n = run.searches
+    a = copy_csr(run.build(walk[2], 100))
+    assert run.searches == n       # walk[2] is within skin/2 of walk[1]: filtered
+    resumed = CellList(LO, HI, H, skin=0.25 * H)
+    resumed.build(walk[1], 100)
+    b = copy_csr(resumed.build(walk[2], 100))
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    bs, bi = brute_force_neighbors(walk[2], H, 100)
+    np.testing.assert_array_equal(sorted_rows(*a), bi)

@@ -1,27 +1,36 @@
-"""Cell-linked list with a counting sort and a 27-cell stencil (Numba, parallel).
+"""Cell-linked list with a counting sort and a (2 reach + 1)^3-cell stencil (Numba, parallel).
 
 The grid covers a fixed box (the container plus its wall layers) with cubic cells of edge
->= H, so every neighbour of a particle lies in its own cell or one of the 26 around it.
-Each build:
+> R / reach (R: the search radius, H or H + skin), so every neighbour of a particle lies
+within ``reach`` cells of its own in each axis. ``reach = 2`` (the default) scans a 5^3
+stencil of half-width cells: (2.5 R)^3 of candidates instead of the 27 full cells' (3 R)^3,
+measured 15% cheaper on duck_sink's 22,884 particles (``benchmarks/README.md``). Each build:
 
 1. cell index of every particle (parallel);
 2. counting sort into ``cell_start`` and a sorted particle order (serial, stable, O(N));
-3. one parallel pass over the 27-cell stencil writes each query's neighbours, sorted by
-   index, into a fixed-width row (widened and redone in the rare step that overflows it);
+3. one parallel pass over the stencil writes each query's neighbours, in stencil order,
+   into a fixed-width row (widened and redone in the rare step that overflows it);
 4. the rows are compacted into CSR (a serial prefix sum, a parallel copy).
 
 With a skin ``delta > 0`` (Verlet 1967's neighbour list, as in molecular dynamics) steps
 1-4 gather every pair closer than ``H + delta`` and remember the positions; later builds only
 filter that superset down to the pairs closer than ``H`` (a linear, cache-friendly pass)
-until some particle has moved ``delta / 2`` since, when the superset is rebuilt. A pair
-closer than H now was closer than ``H + 2 (delta / 2)`` then, so the filtered lists are
-exactly the lists a fresh build gives, in the same index order: results do not depend on
-delta or on when the superset was made (a resumed run rebuilds at once).
+until some particle has moved ``delta / 2`` since, or until :meth:`CellList.invalidate`,
+when the superset is rebuilt. A pair closer than H now was closer than ``H + 2 (delta / 2)``
+then, so the filtered lists hold exactly the pairs a fresh build gives.
 
-Every query writes only its own slice, in a fixed stencil and sorted order, so the lists
-are identical for any thread count. Points outside the grid are put in the nearest edge
-cell: they are still found exactly by each other only if they stay within one cell layer,
-which the simulation's health check and wall clamp guarantee.
+Order: a query's neighbours come in the order of the last superset search's stencil scan
+(the filter keeps it). That order is a function of the positions at that search only, so
+the lists are identical for any thread count (every query writes only its own slice) and
+for a run resumed from a checkpoint, because the simulation invalidates the superset at
+the start of every frame and a resumed run starts at a frame. They are not sorted by index:
+sorting them cost as much as the scan itself (41 of 84 ms per search on duck_sink, an
+insertion sort of rows made of 27 to 125 sorted runs). The sums over neighbours therefore
+depend on ``delta`` (and on when the superset was made) at round-off level only.
+
+Points outside the grid are put in the nearest edge cell: they are still found exactly by
+each other only if they stay within one cell layer, which the simulation's health check and
+wall clamp guarantee.
 """
 from __future__ import annotations
 
@@ -74,9 +83,11 @@ def _gather_sorted(x, order, xs):
 
 
 @njit(cache=True, parallel=True)
-def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, cell_start, order, cap, rows, counts):
-    """One pass over the 27-cell stencil: neighbours of query q go to rows[q*cap : q*cap+cap],
-    sorted by index; ``counts[q]`` is the true count even when it exceeds ``cap``."""
+def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, reach, cell_start, order, cap, rows,
+                 counts):
+    """One pass over the stencil of (2 reach + 1)^3 cells: neighbours of query q go to
+    rows[q*cap : q*cap+cap] in stencil order; ``counts[q]`` is the true count even when it
+    exceeds ``cap``."""
     for q in prange(x.shape[0] - first):
         i = q + first
         cx, cy, cz = _cell_of(x[i], lo, inv_cell, dims)
@@ -85,17 +96,11 @@ def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, cell_start, order, cap, r
         xi = x[i, 0]
         yi = x[i, 1]
         zi = x[i, 2]
-        for dz in range(-1, 2):
-            z = cz + dz
-            if z < 0 or z >= dims[2]:
-                continue
-            for dy in range(-1, 2):
-                y = cy + dy
-                if y < 0 or y >= dims[1]:
-                    continue
-                x0 = max(cx - 1, 0)
-                x1 = min(cx + 1, dims[0] - 1)
-                # the three cells of a stencil row are consecutive in the sorted order
+        x0 = max(cx - reach, 0)
+        x1 = min(cx + reach, dims[0] - 1)
+        for z in range(max(cz - reach, 0), min(cz + reach, dims[2] - 1) + 1):
+            for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
+                # the cells of a stencil row are consecutive in the sorted order
                 row = (z * dims[1] + y) * dims[0]
                 for k in range(cell_start[row + x0], cell_start[row + x1 + 1]):
                     ex = xi - xs[k, 0]
@@ -107,15 +112,6 @@ def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, cell_start, order, cap, r
                         rows[k0 + c] = order[k]
                     c += ex * ex + ey * ey + ez * ez < H2
         counts[q] = c
-        # insertion sort of the row (short, made of a few sorted runs): the order is then
-        # plain index order, independent of the grid
-        for a in range(k0 + 1, k0 + min(c, cap)):
-            j = rows[a]
-            b = a - 1
-            while b >= k0 and rows[b] > j:
-                rows[b + 1] = rows[b]
-                b -= 1
-            rows[b + 1] = j
 
 
 @njit(cache=True, parallel=True)
@@ -176,7 +172,7 @@ class CellList:
     """A reusable cell grid over the box ``[lo, hi]`` for support radius ``H`` [m], with an
     optional Verlet ``skin`` [m] (0: every build searches the cells)."""
 
-    def __init__(self, lo, hi, H: float, skin: float = 0.0):
+    def __init__(self, lo, hi, H: float, skin: float = 0.0, reach: int = 2):
         lo = np.asarray(lo, dtype=np.float64)
         hi = np.asarray(hi, dtype=np.float64)
         if not np.all(hi > lo):
@@ -190,9 +186,13 @@ class CellList:
         self.R = (self.H + self.skin) * (1.0 + 1e-9) if self.skin > 0.0 else self.H
         self.lo = lo.copy()
         extent = hi - lo
-        # cells strictly wider than R (by 1e-9 relative): with cells exactly R wide, rounding
-        # in floor((x - lo) / cell) can put a pair just under R apart two cells apart
-        dims = np.maximum(np.floor(extent / (self.R * (1.0 + 1e-9))).astype(np.int64), 1)
+        # cells strictly wider than R / reach (by 1e-9 relative), so that a pair closer than
+        # R is at most ``reach`` cells apart in each axis; with cells exactly R / reach wide,
+        # rounding in floor((x - lo) / cell) could put such a pair reach + 1 cells apart
+        self.reach = int(reach)
+        if self.reach < 1:
+            raise ValueError("cell list reach must be >= 1")
+        dims = np.maximum(np.floor(extent * self.reach / (self.R * (1.0 + 1e-9))).astype(np.int64), 1)
         self.cell_size = float(np.min(extent / dims))
         self.dims = dims
         self.ncells = int(np.prod(dims))
@@ -222,6 +222,10 @@ class CellList:
         lo = x.min(axis=0) - H
         hi = x.max(axis=0) + H
         return cls(lo, hi, H)
+
+    def invalidate(self) -> None:
+        """Make the next :meth:`build` search the cells (a frame start: see the module doc)."""
+        self._first_build = -1
 
     def build(self, x: np.ndarray, first: int = 0):
         """Neighbour lists of particles ``first..n-1`` among all ``n`` particles of ``x``."""
@@ -272,7 +276,8 @@ class CellList:
         while True:
             if self._rows.shape[0] < m * self.cap:
                 self._rows = np.empty(m * self.cap, dtype=np.int32)
-            _fill_capped(x, self._xs, first, H2, self.lo, self.inv_cell, self.dims, self._cell_start,
+            _fill_capped(x, self._xs, first, H2, self.lo, self.inv_cell, self.dims, self.reach,
+                         self._cell_start,
                          self._order, self.cap, self._rows, self._counts)
             most = int(self._counts.max()) if m else 0
             if most <= self.cap:

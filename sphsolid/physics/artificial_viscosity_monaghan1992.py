@@ -58,12 +58,11 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
             ey = x[i, 1] - x[j, 1]
             ez = x[i, 2] - x[j, 2]
             vx = approach(i, j, nb, v, ex, ey, ez)
-            if vx >= 0.0:
-                continue
             r2 = ex * ex + ey * ey + ez * ez
             g = grad_factor(kid, math.sqrt(r2), H)
             s = viscosity_pair(i, j, nb, vx, r2, nu0, eps, mass, density, rest_density,
                                volume) * g
+            s = s if vx < 0.0 else 0.0  # receding pairs: weight 0 (a select, not a branch)
             fx += s * ex
             fy += s * ey
             fz += s * ez
