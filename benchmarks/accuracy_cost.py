@@ -71,6 +71,26 @@ def combine(runs: list[list[dict]]) -> list[dict]:
     return out
 
 
+def combine_parts(parts: list[dict]) -> dict:
+    """One result from runs of disjoint studies (``--only``): their cases side by side,
+    each run's machine line kept (``render`` prints them all)."""
+    studies = [{r["study"] for r in p["results"]} for p in parts]
+    for a in range(len(parts)):
+        for b in range(a):
+            if studies[a] & studies[b]:
+                raise SystemExit(f"--from-json: study {sorted(studies[a] & studies[b])} "
+                                 f"appears in two of the files")
+    if len({p["quick"] for p in parts}) > 1:
+        raise SystemExit("--from-json: quick and full runs cannot be combined")
+    res = dict(parts[0])
+    res["results"] = [r for p in parts for r in p["results"]]
+    annotate(res["results"])
+    res["parts"] = [{"studies": sorted(st), "executor": p["executor"], "threads": p["threads"],
+                     "repeats": p["repeats"], "machine": p["machine"]}
+                    for st, p in zip(studies, parts)]
+    return res
+
+
 def annotate(results: list[dict]) -> None:
     by_study = {}
     for r in results:
@@ -93,9 +113,15 @@ def annotate(results: list[dict]) -> None:
 
 def render(res: dict) -> str:
     L = ["# What accuracy costs in time", ""]
-    L += C.machine_md(res["machine"]) + [""]
-    L += [f"{len(res['results'])} cases on {res['executor']}, {res['threads']} Numba thread(s) "
-          f"per case, cases run concurrently; {res['repeats']} repeat(s), median wall time. "
+    for part in res.get("parts") or [res]:
+        if "parts" in res:
+            L += [f"**{', '.join(part['studies'])}**: {part['executor']}, {part['threads']} "
+                  f"Numba thread(s) per case, {part['repeats']} repeat(s).", ""]
+        L += C.machine_md(part["machine"]) + [""]
+    L += [f"{len(res['results'])} cases"
+          + ("" if "parts" in res else
+             f" on {res['executor']}, {res['threads']} Numba thread(s) per case, cases run "
+             f"concurrently; {res['repeats']} repeat(s), median wall time") + ". "
           f"Wall time is the stepping alone (no first step, no set-up) per simulated second. "
           f"★ = shipped defaults (the paper's operating point); P = on the Pareto front "
           f"(nothing is both faster and more accurate).", ""]
@@ -199,8 +225,9 @@ def main(argv=None) -> int:
                     help="run every case N times; median time (default 3; 1 with --quick)")
     ap.add_argument("--only", nargs="+", choices=sorted(A.RUNNERS), help="these studies only")
     ap.add_argument("--list", action="store_true", help="print the cases and exit")
-    ap.add_argument("--from-json", metavar="PATH",
-                    help="re-render the table and plot of an earlier run's JSON; run nothing")
+    ap.add_argument("--from-json", metavar="PATH", nargs="+",
+                    help="re-render the table and plot of earlier runs' JSON; run nothing. "
+                         "Several files (runs of different --only studies) are combined")
     ap.add_argument("--out", default=None)
     ap.add_argument("--name", default=None, help="result file stem (default accuracy_cost)")
     args = ap.parse_args(argv)
@@ -210,9 +237,10 @@ def main(argv=None) -> int:
     if args.from_json:
         import json
 
-        res = json.loads(Path(args.from_json).read_text())
-        name = args.name or Path(args.from_json).stem
-        out = Path(args.out) if args.out else Path(args.from_json).parent
+        parts = [json.loads(Path(p).read_text()) for p in args.from_json]
+        res = combine_parts(parts) if len(parts) > 1 else parts[0]
+        name = args.name or Path(args.from_json[0]).stem
+        out = Path(args.out) if args.out else Path(args.from_json[0]).parent
         return _emit(res, name, out)
     cases = A.build_cases(args.quick)
     if args.only:

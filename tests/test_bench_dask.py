@@ -43,3 +43,38 @@ def test_dask_cluster_and_process_pool_agree():
         assert p["wall_per_sim_s"] > 0 and d["wall_per_sim_s"] > 0
     # the two cases differ (number density vs standard density), so nothing was mixed up
     assert pooled[0]["error"] != pooled[1]["error"]
+
+
+def test_runs_of_different_studies_combine_into_one_table(tmp_path):
+    """``accuracy_cost.py --from-json a.json b.json``: runs of disjoint ``--only`` studies
+    (the committed quick run split in two) make one table with every case, each study's
+    Pareto front and ratios as in the whole run, and each part's machine line; a study in
+    two files is refused."""
+    import json
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        import accuracy_cost as AC
+    finally:
+        sys.path.remove(str(BENCH))
+    whole = json.loads((BENCH / "results" / "accuracy_cost_quick.json").read_text())
+    studies = sorted({r["study"] for r in whole["results"]})
+    assert len(studies) >= 2
+    a, b = dict(whole), dict(whole)
+    a["results"] = [dict(r) for r in whole["results"] if r["study"] == studies[0]]
+    b["results"] = [dict(r) for r in whole["results"] if r["study"] != studies[0]]
+    pa, pb = tmp_path / "a.json", tmp_path / "b.json"
+    pa.write_text(json.dumps(a))
+    pb.write_text(json.dumps(b))
+    assert AC.main(["--from-json", str(pa), str(pb), "--out", str(tmp_path), "--name", "ab"]) == 0
+    ab = json.loads((tmp_path / "ab.json").read_text())
+    key = lambda r: (r["study"], r["label"])  # noqa: E731
+    got = {key(r): r for r in ab["results"]}
+    assert set(got) == {key(r) for r in whole["results"]}
+    for r in whole["results"]:
+        for field in ("error", "wall_per_sim_s", "pareto", "time_vs_default"):
+            assert got[key(r)][field] == r[field], (key(r), field)
+    md = (tmp_path / "ab.md").read_text()
+    assert md.count("Machine:") == 2 and studies[0] in md
+    with pytest.raises(SystemExit):
+        AC.main(["--from-json", str(pa), str(pa), "--out", str(tmp_path), "--name", "aa"])
