@@ -215,14 +215,23 @@ def ratio_bounds(ratio):
     the water under it: its weight, rho_s g h_s / (rho_w c^2), plus the water hammer of its
     landing, U / c, with U = sqrt(2 g' 0.06 m) after sinking 6 cm at the added-mass
     acceleration g' = g (r - 1) / (r + 1/2). With c = 17.7 m/s: 7.5% at 10:1, 24.8% at
-    100:1 (18.7% of it the weight)."""
+    100:1 (18.7% of it the weight).
+
+    Speed bound: 3 free-fall speeds from the tank's top (6.5 m/s), or, where the cube
+    compresses the water more, the Bernoulli speed of water let out of the largest
+    compression the case allows, sqrt(2 p / rho) with p = rho c^2 bound: c sqrt(2 bound)
+    (12.5 m/s at 100:1). That is what the water trapped under a landing 100:1 cube does:
+    single particles squeezed out along the floor at 2.8-7.3 m/s for an instant, the figure
+    changing with round-off (neighbour order, skin 0 / 0.2 / 0.3 H: 3.5 / 7.3 / 2.8 m/s at
+    t = 0.3 s, all at z < 1 cm), while the energy does not grow; a blow-up exceeds both."""
     c = 10 * free_fall(0.16)
     bound = 0.05
     if ratio > 1.0:
         load = 1000.0 * ratio * G * 0.06 / (1000.0 * c * c)
         landing = math.sqrt(2.0 * G * (ratio - 1.0) / (ratio + 0.5) * 0.06) / c
         bound = max(bound, load + landing)
-    return {"fluid_error": bound, "solid_error": bound}
+    speed = max(3 * free_fall(0.24), c * math.sqrt(2.0 * bound))
+    return {"fluid_error": bound, "solid_error": bound, "speed_bound": speed}
 
 
 LIGHT_SOLID = pytest.mark.xfail(strict=True, reason=(
@@ -241,8 +250,7 @@ def test_light_solid_with_one_stiffness_for_all_materials(tmp_path):
     data = solid_in_water(0.01)
     data["physics"]["pressure"]["multiphase"] = "same_stiffness"
     fig, _ = run_case(tmp_path, data, t_end=0.06, samples=3)
-    check("solid in water 1:100, same_stiffness", fig, speed_bound=3 * free_fall(0.24),
-          **ratio_bounds(0.01))
+    check("solid in water 1:100, same_stiffness", fig, **ratio_bounds(0.01))
 
 
 @pytest.mark.parametrize("ratio", [100.0, pytest.param(0.01, marks=LIGHT_SOLID)],
@@ -250,8 +258,7 @@ def test_light_solid_with_one_stiffness_for_all_materials(tmp_path):
 def test_solid_in_fluid_extreme_density_ratio(tmp_path, ratio):
     t_end = 0.15 if ratio > 1 else 0.06  # the light solid's P-wave speed is 116 m/s
     fig, _ = run_case(tmp_path, solid_in_water(ratio), t_end=t_end, samples=3)
-    check(f"solid in water {ratio:g}:1", fig, speed_bound=3 * free_fall(0.24),
-          **ratio_bounds(ratio))
+    check(f"solid in water {ratio:g}:1", fig, **ratio_bounds(ratio))
 
 
 @pytest.mark.slow
@@ -261,8 +268,7 @@ def test_solid_in_fluid_extreme_density_ratio(tmp_path, ratio):
 def test_solid_in_fluid_density_ratios_long(tmp_path, ratio):
     t_end = 0.8 if ratio >= 0.1 else 0.3  # the 1:100 solid fails by 0.04 s (xfail)
     fig, _ = run_case(tmp_path, solid_in_water(ratio), t_end=t_end, samples=int(20 * t_end))
-    check(f"solid in water {ratio:g}:1 ({t_end:g} s)", fig, speed_bound=3 * free_fall(0.24),
-          **ratio_bounds(ratio))
+    check(f"solid in water {ratio:g}:1 ({t_end:g} s)", fig, **ratio_bounds(ratio))
 
 
 def two_fluids(ratio, d=0.02, interface=None):
