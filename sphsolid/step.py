@@ -24,7 +24,7 @@ from .physics.particle_shifting_lind2012 import (apply_shift, concentration_grad
                                                  shift_displacements)
 from .physics.surface_tension_paper import (capillary_time_step, coefficient_tables,
                                             colour_gradient, colour_volume, curvature_force,
-                                            smoothed_curvature_force)
+                                            smoothed_curvature_force, smoothed_normals)
 from .state import Kind
 
 
@@ -291,22 +291,25 @@ class SurfaceTensionPaper(Pass):
         self.threshold = float(threshold)
         self.capillary_dt = float(capillary_dt)
         self.buf = _Buffers(grad_c=(3,), stress_dir=(3,), normal=(3,), reliable=(),
-                            kappa=(), vol=())
+                            kappa=(), vol=(), delta=(), area_norm=(), normal_s=(3,), weight=())
+        self.normal_smoothing = False  # set by SurfaceCurvature
 
     def run(self, sim):
         s = sim.state
-        grad_c, sdir, normal, reliable, _, vol = self.buf.views(s)
+        grad_c, sdir, normal, reliable, _, vol, delta, _, _, weight = self.buf.views(s)
         colour_volume(s.n_boundary, s.volume, s.mass, s.rest_density, vol)
         colour_gradient(sim.kernels.gradient, sim.H, sim.h, self.threshold, s.n_boundary, s.x,
                         vol, s.density, s.phase, self.sigma_air, self.sigma_pair,
-                        sim.start, sim.index, grad_c, sdir, normal, reliable)
+                        sim.start, sim.index, grad_c, sdir, normal, reliable, weight, delta)
 
     def dt_limits(self, sim, v_max, a_max):
         return (("capillary", self.capillary_dt),)
 
     def frame_fields(self, sim):
         s = sim.state
-        grad_c, _, normal, _, kappa, _ = self.buf.views(s)
+        grad_c, _, normal, _, kappa, _, _, _, normal_s, _ = self.buf.views(s)
+        if self.normal_smoothing:
+            normal = normal_s
         m = s.moving
         return {"normal": normal[m].astype(np.float32),
                 "curvature": kappa[m].astype(np.float32)}
@@ -317,23 +320,31 @@ class SurfaceCurvature(Pass):
 
     name = "surface_curvature"
 
-    def __init__(self, normals: SurfaceTensionPaper, smoothing: bool):
+    def __init__(self, normals: SurfaceTensionPaper, smoothing: bool, normal_smoothing: bool):
         self.normals = normals
         self.smoothing = bool(smoothing)
+        self.normal_smoothing = normals.normal_smoothing = bool(normal_smoothing)
         self.buf = _Buffers(kappa_raw=())
 
     def run(self, sim):
         s = sim.state
-        _, sdir, normal, reliable, kappa, vol = self.normals.buf.views(s)
+        _, sdir, normal, reliable, kappa, vol, delta, lam, normal_s, om = self.normals.buf.views(s)
+        if self.normal_smoothing:
+            smoothed_normals(sim.kernels.value, sim.H, s.n_boundary, s.x, vol, s.phase, reliable,
+                             om, normal, sim.start, sim.index, normal_s)
+            normal = normal_s
         if not self.smoothing:
             curvature_force(sim.kernels.gradient, sim.H, s.n_boundary, s.x, vol, s.phase,
-                            normal, reliable, sdir, sim.start, sim.index, kappa, s.force)
+                            normal, reliable, om, sdir, delta, sim.start, sim.index, kappa,
+                            lam, s.force)
             return
         (raw,) = self.buf.views(s)
         curvature_force(sim.kernels.gradient, sim.H, s.n_boundary, s.x, vol, s.phase,
-                        normal, reliable, sdir, sim.start, sim.index, raw, s.force, False)
+                        normal, reliable, om, sdir, delta, sim.start, sim.index, raw, lam,
+                        s.force, False)
         smoothed_curvature_force(sim.kernels.value, sim.H, s.n_boundary, s.x, vol, s.phase,
-                                 reliable, raw, sdir, sim.start, sim.index, kappa, s.force)
+                                 reliable, om, raw, normal, sdir, lam, sim.start, sim.index,
+                                 kappa, s.force)
 
 
 class SurfaceTensionMueller(Pass):
@@ -378,7 +389,7 @@ def surface_tension_passes(scene, asm):
     if st.model == "mueller2003":
         return [SurfaceTensionMueller(sigma_air, st.normal_threshold, dt_cap)]
     normals = SurfaceTensionPaper(sigma_air, sigma_pair, st.normal_threshold, dt_cap)
-    return [normals, SurfaceCurvature(normals, st.curvature_smoothing)]
+    return [normals, SurfaceCurvature(normals, st.curvature_smoothing, st.normal_smoothing)]
 
 
 class Hold(Pass):

@@ -56,13 +56,18 @@ class Cloud:
         self.sdir = np.zeros((n, 3))
         self.normal = np.zeros((n, 3))
         self.reliable = np.zeros(n, np.int8)
+        self.weight = np.zeros(n)
+        self.delta = np.zeros(n)
+        self.area_norm = np.zeros(n)
         self.kappa = np.zeros(n)
         self.force = np.zeros((n, 3))
         colour_gradient(CUBIC, self.H, self.h, threshold, 0, self.x, self.vol, self.density,
                         self.phase, self.sigma_air, self.sigma_pair, self.start, self.index,
-                        self.grad_c, self.sdir, self.normal, self.reliable)
+                        self.grad_c, self.sdir, self.normal, self.reliable, self.weight,
+                        self.delta)
         curvature_force(CUBIC, self.H, 0, self.x, self.vol, self.phase, self.normal,
-                        self.reliable, self.sdir, self.start, self.index, self.kappa, self.force)
+                        self.reliable, self.weight, self.sdir, self.delta, self.start, self.index,
+                        self.kappa, self.area_norm, self.force)
 
     def mueller(self, threshold=0.3):
         n = len(self.x)
@@ -234,8 +239,9 @@ def test_tangential_curvature_on_a_one_layer_shell():
     reproducing_divergence(CUBIC, c.H, 0, x, c.vol, c.phase, exact, shell, c.start, c.index,
                            eq12)
     ours = np.zeros(len(x))
-    curvature_force(CUBIC, c.H, 0, x, c.vol, c.phase, exact, shell, np.zeros((len(x), 3)),
-                    c.start, c.index, ours, np.zeros((len(x), 3)))
+    curvature_force(CUBIC, c.H, 0, x, c.vol, c.phase, exact, shell, shell.astype(float),
+                    np.zeros((len(x), 3)), np.zeros(len(x)), c.start, c.index, ours,
+                    np.zeros(len(x)), np.zeros((len(x), 3)))
     s = shell == 1
     k_eq12 = np.mean(eq12[s] * r[s] / 2)
     k_ours = np.mean(ours[s] * r[s] / 2)
@@ -329,8 +335,9 @@ def test_l2_restoring_force_matches_surface_energy(s):
     """The force behind the drop's l = 2 oscillation. A lattice spheroid of volume-keeping
     stretch s (semi-axes R(1+s), R/sqrt(1+s)) must feel the generalised force
     ``sum_i F_i . dx_i/ds = -sigma dA/ds`` (the surface energy's slope). Measured at
-    R/d = 10, s = -0.2 / -0.1 / +0.1 / +0.2: paper model +8.9% / +15.6% / -0.1% / -16.0%;
-    Müller 2003 -76% / -57% / -40% / -18%."""
+    R/d = 10, s = -0.2 / -0.1 / +0.1 / +0.2: paper model +11.2% / +17.8% / +3.3% / -2.9%
+    (this helper's pipeline: raw normals and curvature; as shipped, with both averaged,
+    +8.5% / +12.5% / -5.9% / -2.7%); Müller 2003 -76% / -57% / -40% / -18%."""
     R = 10 * D
     n = int(R * 1.5 / D) + 2
     g = np.stack(np.meshgrid(*[np.arange(-n, n + 1)] * 3, indexing="ij"), -1)
@@ -355,8 +362,8 @@ def test_l2_restoring_force_matches_surface_energy(s):
 def test_curvature_smoothing_cuts_the_scatter_and_keeps_the_mean():
     """Why ``curvature_smoothing`` is on: on a sphere jittered by 5% of d (R/d = 10) the
     pointwise kappa scatters; the Shepard average over neighbours with a normal cuts its
-    interquartile range from 0.91 to 0.50 (x 2/R, two seeds measured: 0.93 to 0.51) and
-    leaves the mean unchanged (1.254 / 1.254)."""
+    interquartile range from 0.80 to 0.43 (x 2/R) and leaves the mean unchanged
+    (1.237 / 1.238)."""
     from sphsolid.kernels import CUBIC as VALUE_KERNEL
     from sphsolid.physics.surface_tension_paper import smoothed_curvature_force
 
@@ -366,8 +373,9 @@ def test_curvature_smoothing_cuts_the_scatter_and_keeps_the_mean():
     c = Cloud(x)
     s = c.reliable == 1
     smooth = np.zeros(len(x))
-    smoothed_curvature_force(VALUE_KERNEL, c.H, 0, x, c.vol, c.phase, c.reliable, c.kappa,
-                             c.sdir, c.start, c.index, smooth, np.zeros((len(x), 3)))
+    smoothed_curvature_force(VALUE_KERNEL, c.H, 0, x, c.vol, c.phase, c.reliable, c.weight,
+                             c.kappa, c.normal, c.sdir, c.area_norm, c.start, c.index, smooth,
+                             np.zeros((len(x), 3)))
     def iqr(a):
         q75, q25 = np.percentile(a, [75, 25])
         return q75 - q25
@@ -377,3 +385,109 @@ def test_curvature_smoothing_cuts_the_scatter_and_keeps_the_mean():
           f"(x 2/R); means {np.mean(c.kappa[s]) * R / 2:.3f} / {np.mean(smooth[s]) * R / 2:.3f}")
     assert smoothed < 0.65 * raw
     assert np.mean(smooth[s]) == pytest.approx(np.mean(c.kappa[s]), rel=0.05)
+
+
+# ------------------------------------------------------------------ step 4's deviations
+def shipped_force(c):
+    """The force of the pass as shipped (``normal_smoothing`` and ``curvature_smoothing``
+    on) on a Cloud's particles: (force, averaged normals, curvature)."""
+    from sphsolid.physics.surface_tension_paper import (smoothed_curvature_force,
+                                                        smoothed_normals)
+    n = len(c.x)
+    ns, raw, lam, kappa = np.zeros((n, 3)), np.zeros(n), np.zeros(n), np.zeros(n)
+    force = np.zeros((n, 3))
+    smoothed_normals(CUBIC, c.H, 0, c.x, c.vol, c.phase, c.reliable, c.weight, c.normal,
+                     c.start, c.index, ns)
+    curvature_force(CUBIC, c.H, 0, c.x, c.vol, c.phase, ns, c.reliable, c.weight, c.sdir,
+                    c.delta, c.start, c.index, raw, lam, force, False)
+    smoothed_curvature_force(CUBIC, c.H, 0, c.x, c.vol, c.phase, c.reliable, c.weight, raw, ns,
+                             c.sdir, lam, c.start, c.index, kappa, force)
+    return force, ns, kappa
+
+
+def _spread_top_layer(stretch):
+    """A 24 x 20 x 8 slab whose top layer is stretched along x by ``stretch`` about the
+    centre (particles per area / stretch); the rest stays a lattice."""
+    x = lattice_box(24, 20, 8)
+    top = x[:, 2] > 7 * D
+    layer = x[top].copy()
+    layer[:, 0] = 12 * D + stretch * (layer[:, 0] - 12 * D)
+    layer = layer[(layer[:, 0] > 0) & (layer[:, 0] < 24 * D)]
+    return np.vstack([x[~top], layer])
+
+
+@pytest.mark.parametrize("stretch", [0.8, 1.0, 1.25])
+def test_area_normalisation_counts_area_not_particles(stretch):
+    """Step 4's Lambda: under a smooth window w on a slab's top, sum_i w_i D_i / Lambda_i
+    over the reliable particles is the window's area (int w dA) within 3% whether the top
+    layer is a lattice layer, bunched to 0.8 d or spread to 1.25 d along x, while the
+    paper's shares sum_i w_i D_i follow the packing. Measured: area ratio
+    0.999 / 1.001 / 0.998 (stretch 0.8 / 1 / 1.25), paper's D 1.112 / 0.921 / 0.744."""
+    x = _spread_top_layer(stretch)
+    c = Cloud(x)
+    s = (c.reliable == 1) & (x[:, 2] > 4 * D)  # the top, not the bottom
+    r2 = (x[:, 0] - 12 * D) ** 2 + (x[:, 1] - 10 * D) ** 2
+    win = np.exp(-r2 / (2 * (2 * D) ** 2))
+    area = 2 * math.pi * (2 * D) ** 2
+    a = np.sum((win * c.delta / np.maximum(c.area_norm, 1e-300))[s]) / area
+    dsum = np.sum((win * c.delta)[s]) / area
+    print(f"stretch {stretch}: area ratio {a:.3f}, paper's D ratio {dsum:.3f}")
+    assert abs(a - 1.0) < 0.03
+    if stretch != 1.0:
+        assert abs(dsum - 0.921) > 0.08
+
+
+def _jittered_sphere(jitter, seed=7):
+    R = 10 * D
+    x = lattice_sphere(R)
+    return x + np.random.default_rng(seed).normal(scale=jitter * D, size=x.shape)
+
+
+def test_normal_smoothing_keeps_a_rough_sphere_round():
+    """Why ``normal_smoothing``: a lattice sphere (R/d = 10) jittered by 10% of d is rough at
+    the particle scale, and the divergence of its raw normals reads that as extra curvature
+    (mean kappa / (2/R) measured 1.55); with the Shepard-averaged normals it is 0.91, and
+    the scatter (standard deviation) falls from 4.6 to 2.9 x 2/R."""
+    R = 10 * D
+    c = Cloud(_jittered_sphere(0.10))
+    _, _, kappa = shipped_force(c)
+    s = c.reliable == 1
+    raw, smooth = np.mean(c.kappa[s]) * R / 2, np.mean(kappa[s]) * R / 2
+    print(f"mean kappa/(2/R): raw normals {raw:.3f}, averaged normals {smooth:.3f}; sd "
+          f"{np.std(c.kappa[s]) * R / 2:.3f} / {np.std(kappa[s]) * R / 2:.3f}")
+    assert abs(smooth - 1.0) < 0.25
+    assert abs(raw - 1.0) > abs(smooth - 1.0) + 0.1
+
+
+def test_force_is_along_the_normal():
+    """Step 4 keeps only the normal part of S_i: on the jittered sphere the paper's
+    V_i kappa_i S_i has a tangential part (measured: 21% of its size on average), which
+    pulls outer particles toward denser spots; the shipped force has none."""
+    c = Cloud(_jittered_sphere(0.10))
+    force, ns, _ = shipped_force(c)
+    s = c.reliable == 1
+    fn = np.sum(force * ns, axis=1)
+    ft = np.linalg.norm(force - fn[:, None] * ns, axis=1)
+    assert np.all(ft[s] <= 1e-12 * np.abs(fn[s]).max())
+    sd = c.sdir / np.maximum(np.linalg.norm(c.sdir, axis=1), 1e-300)[:, None]
+    tilt = np.linalg.norm(sd - np.sum(sd * ns, axis=1)[:, None] * ns, axis=1)[s]
+    print(f"paper's S: tangential part {np.mean(tilt):.3f} of |S| on average")
+    assert np.mean(tilt) > 0.05
+    assert np.sum(fn[s]) < 0  # inward on the whole
+
+
+def test_force_is_continuous_across_the_normal_threshold():
+    """The reliability ramp omega: a lattice sphere's forces with the threshold just below
+    and just above one particle's |G_own| h (the particle switches on or off) differ by
+    less than 1e-4 of the largest force (Adami's 0/1 flag jumps by that particle's whole
+    force and its terms in its neighbours' curvature)."""
+    x = lattice_sphere(8 * D)
+    base = Cloud(x)
+    g = np.linalg.norm(base.grad_c, axis=1) * base.h
+    k = int(np.argmin(np.abs(g - 0.45)))  # a particle of the second layer
+    lo = Cloud(x, threshold=g[k] * (1 - 1e-7))
+    hi = Cloud(x, threshold=g[k] * (1 + 1e-7))
+    assert lo.reliable[k] == 1 and hi.reliable[k] == 0
+    f_lo, _, _ = shipped_force(lo)
+    f_hi, _, _ = shipped_force(hi)
+    assert np.abs(f_lo - f_hi).max() < 1e-4 * np.abs(f_lo).max()

@@ -60,6 +60,16 @@ def run_static_drop(model: str, Rd: float = 10.0, end: float = END):
     return np.array(rec), s.x.copy()
 
 
+_RELAXED = {}
+
+
+def relaxed_drop(Rd: float):
+    """The paper model's static drop after 0.4 s (settled, no longer a lattice), cached."""
+    if Rd not in _RELAXED:
+        _RELAXED[Rd] = run_static_drop("paper_eq10", Rd, end=0.4)[1]
+    return _RELAXED[Rd]
+
+
 def curvature_on(x, model: str, Rd: float):
     """Both curvature figures of ``model`` on the particles ``x``: the mean over particles
     with a normal of kappa_i / (2/R) and of kappa_i r_i / 2 (r_i: distance from the
@@ -91,11 +101,12 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
     """Relaxed spheres: the static drop's particles after 0.4 s (settled, no longer a
     lattice). Both models evaluated on the same particles. Measured, mean kappa/(2/R) and
     mean kappa_i r_i/2 (each particle against the sphere through it): R/d = 6: paper
-    1.244 / 1.071, Müller 5.13 / 4.42; R/d = 10: paper 1.163 / 1.064, Müller 7.22 / 6.60.
+    1.185 / 1.019, Müller 4.74 / 4.08; R/d = 10: paper 1.100 / 1.002, Müller 7.79 / 7.14
+    (before the changes of issue 4's fix: paper 1.244 / 1.071 and 1.163 / 1.064).
     The paper model must be within 25% on the per-particle measure and on kappa/(2/R) at
     R/d = 10 (30% at R/d = 6, whose 1.244 sits at the edge of 25% and comes out of a
     chaotic relaxation), and closer than Müller's on both."""
-    _, x = run_static_drop("paper_eq10", Rd, end=0.4)
+    x = relaxed_drop(Rd)
     paper = curvature_on(x, "paper_eq10", Rd)
     mueller = curvature_on(x, "mueller2003", Rd)
     print(f"relaxed sphere R/d={Rd:g}: mean kappa/(2/R) paper {paper[0]:.3f}, "
@@ -105,6 +116,48 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
     assert abs(paper[0] - 1.0) < (0.25 if Rd >= 10 else 0.30)
     assert abs(mueller[1] - 1.0) > abs(paper[1] - 1.0)
     assert abs(mueller[0] - 1.0) > abs(paper[0] - 1.0)
+
+
+def l2_force(sim, x) -> float:
+    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x."""
+    s = sim.state
+    s.x[:] = x
+    by_name = {p.name: p for p in sim.passes}
+    for name in ("neighbors", "density", "eos"):
+        by_name[name].run(sim)
+    s.force[:] = 0.0
+    for name in ("surface_normal", "surface_curvature", "surface_tension"):
+        if name in by_name:
+            by_name[name].run(sim)
+    X = s.x - s.x.mean(axis=0)
+    return float(np.sum(s.force * X * np.array([-1.0, -1.0, 2.0])))
+
+
+def test_l2_force_follows_the_shape_not_the_packing():
+    """``benchmarks/rayleigh_diagnostics.py``'s check on the relaxed sphere (R/d = 10): the
+    generalised l = 2 force of a radial displacement eps r P2(cos theta) must be Rayleigh's
+    -K eps (K = 2 sigma 4 pi R^2 4/5) within 25%, and that of the purely tangential part
+    of the l = 2 flow map, which leaves the sphere a sphere and only bunches or spreads
+    the outer layer, below 0.15 K |eps|. Measured (eps = +0.05 / -0.05): radial -0.87 /
+    -0.90 K eps, tangential +0.00 / -0.04 K eps. The paper's force as printed gave
+    +0.77 / +0.24 (the wrong sign) and -0.77 / -1.35 on the spheres it relaxed."""
+    x0 = relaxed_drop(10.0)
+    sc = drop_scene("paper_eq10", 10.0)
+    sim = Simulation(sc, assemble(sc))
+    X = x0 - x0.mean(axis=0)
+    r = np.linalg.norm(X, axis=1)
+    ct = X[:, 2] / r
+    st = np.sqrt(np.maximum(1.0 - ct * ct, 0.0))
+    phi = np.arctan2(X[:, 1], X[:, 0])
+    e_r = X / r[:, None]
+    e_t = np.stack([ct * np.cos(phi), ct * np.sin(phi), -st], axis=1)
+    K = 2 * SIGMA * 4 * np.pi * R * R * 0.8
+    for eps in (0.05, -0.05):
+        radial = l2_force(sim, x0 + (eps * r * (1.5 * ct * ct - 0.5))[:, None] * e_r) / (K * eps)
+        tangential = l2_force(sim, x0 + (-1.5 * eps * r * st * ct)[:, None] * e_t) / (K * eps)
+        print(f"eps {eps:+.2f}: radial {radial:+.2f} K eps, tangential {tangential:+.2f} K eps")
+        assert abs(radial + 1.0) < 0.25
+        assert abs(tangential) < 0.15
 
 
 def test_young_laplace_pressure_jump(drops):
@@ -195,14 +248,15 @@ def run_rayleigh(model: str, Rd: float = 10.0, end: float = RAYLEIGH_END):
 
 @pytest.fixture(scope="module")
 def rayleigh():
-    """Both models' runs and fits. Measured (2026-12-13, R/d = 10, about 11 min wall for
-    both on a loaded 2-core machine, 1 Numba thread): paper_eq10 does not oscillate: |a|
-    reaches 2.57 and 1216 of 4224 particles are beyond 1.5 R by 0.6 s (the fit returns
-    the grid's 0.6 s edge); mueller2003: period 0.2025 s (-22.2%), amplitude decaying at
-    5.6 1/s, 50 particles beyond 1.5 R. With ``[physics.particle_shifting]``
-    coefficient = 0.2 the paper model oscillates: period 0.2227 s (-14.4%), growth
-    +1.5 1/s, 2 particles beyond 1.5 R (mueller2003: 0.4898 s, +88%). Both tests below
-    fail; ``benchmarks/rayleigh_diagnostics.py`` shows why."""
+    """Both models' runs and fits. Measured (2026-12-13, R/d = 10, 1 Numba thread, about
+    2.5 min for paper_eq10 and 1.5 min for mueller2003): paper_eq10 period 0.2588 s
+    (-0.6%), amplitude decaying at 1.1 1/s, rms residual 0.0017 against a fitted
+    amplitude 0.138, no particle beyond 1.5 R; mueller2003: period 0.2038 s (-21.7%),
+    decaying at 4.4 1/s, 49 particles beyond 1.5 R. Before the area normalisation, the
+    force along the normal, the smoothed normals and the reliability ramp of
+    ``surface_tension_paper`` (its docstring, step 4) the paper model did not oscillate:
+    |a| reached 2.57 and 1216 of 4224 particles left (``benchmarks/rayleigh_diagnostics.py``
+    shows why)."""
     out = {}
     for model, end in (("paper_eq10", RAYLEIGH_END), ("mueller2003", 0.4)):
         rec = run_rayleigh(model, end=end)
@@ -216,16 +270,6 @@ def rayleigh():
     return out
 
 
-RAYLEIGH_FAILS = pytest.mark.xfail(strict=True, reason=(
-    "issue 4 open: the paper model's l = 2 restoring force follows the packing of the outer "
-    "particle layer, not only the shape (benchmarks/rayleigh_diagnostics.py, R/d = 10: a "
-    "purely tangential l = 2 displacement of a sphere gives -0.75..-1.33 K, a purely radial "
-    "one +0.23..+0.75 K, i.e. the wrong sign; the colour-volume cap is most of it), so the "
-    "packing, carried by the flow, lags the shape and feeds the mode: |a| reaches 2.6 and "
-    "1216 of 4224 particles leave in 0.6 s. Particle shifting (Lind 2012) does not fix it"))
-
-
-@RAYLEIGH_FAILS
 def test_rayleigh_drop_oscillates_and_does_not_grow(rayleigh):
     """The paper model's drop oscillates (the fit explains a(t) to within a fifth of the
     amplitude), loses no particle and does not grow: the fitted rate is <= 0 and the
@@ -242,7 +286,6 @@ def test_rayleigh_drop_oscillates_and_does_not_grow(rayleigh):
     assert np.isfinite(rayleigh["mueller2003"][1][0])
 
 
-@RAYLEIGH_FAILS
 def test_rayleigh_period_within_10_percent(rayleigh):
     """Issue 4: the paper model's l = 2 period within 10% of 2 pi / sqrt(8 sigma/(rho R^3))
     at R/d = 10, fitted over the run's 2.3 periods. Müller 2003's is printed beside it."""

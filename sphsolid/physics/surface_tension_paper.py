@@ -2,7 +2,8 @@
 "A new surface-tension formulation for multi-phase SPH using a reproducing divergence
 approximation", JCP 229:5011).
 
-Three steps per time step, each a loop over the neighbour lists:
+Four steps per time step, each a loop over the neighbour lists (the curvature's two with
+``normal_smoothing``, then ``curvature_smoothing``: four or five loops in all):
 
 1. **Colour gradient**, Eq. (10), density-weighted. For particle i in phase k,
 
@@ -36,6 +37,14 @@ Three steps per time step, each a loop over the neighbour lists:
    elsewhere n_i = 0 and i is not reliable. It is parallel to grad C_i at a flat
    interface, but its size does not shrink with the density weight, so the light side of
    a 1:100 interface (which carries 1/101 of the delta) still gets a normal.
+   *Deviation (reliability ramp):* a reliable particle has the weight
+   ``omega_i = min(1, (|G_own,i| h - threshold) / threshold)`` (0 at the threshold, 1 at
+   twice it) on its share of the delta, ``D_i = omega_i V_i |G_own,i|``, and on its terms in
+   the sums of step 3. Adami's 0/1 flag switches whole lattice planes on at once when a
+   drop released from the lattice stretches: at R/d = 10, about 150 particles became
+   reliable within 5 ms, the P2 part of kappa R at the stretched poles jumped from 0.06
+   to 0.71 (the shape's: 0.08) and the l = 2 mode lost 60% of its momentum in 10 ms.
+   ``tests/test_surface_tension.py`` shows the force is continuous across the threshold.
 
 3. **Curvature**, the corrected divergence of n, Eqs. (11)-(12). The paper's Eq. (12)
 
@@ -53,20 +62,73 @@ Three steps per time step, each a loop over the neighbour lists:
 
    which equals Eq. (12) in an isotropic neighbourhood. ``phi_ij = n_i - n_j`` inside a
    phase and ``n_i + n_j`` across phases (the normals are opposite there), over moving
-   neighbours j where both i and j have a normal (Adami's ``min(N_i, N_j)``). A drop of
-   radius R has kappa = +2/R. With ``curvature_smoothing`` (default) kappa is then
-   Shepard-averaged over i's neighbours with a normal in its phase, which damps the
-   particle-scale scatter of kappa (a deviation too; Eq. 12 is pointwise).
+   neighbours j where both i and j have a normal (Adami's ``min(N_i, N_j)``), each term
+   weighted by omega_j. A drop of radius R has kappa = +2/R. With ``curvature_smoothing``
+   (default) kappa is then Shepard-averaged over i's neighbours with a normal in its
+   phase, which damps the particle-scale scatter of kappa (a deviation too; Eq. 12 is
+   pointwise). *Deviation (``normal_smoothing``, default on):* the divergence is taken of
+   the Shepard-averaged normals ``normalise(sum_j omega_j V_j W_ij n_j)`` (i's reliable
+   same-phase neighbours and i), not of n itself. A moving free surface is rough at the
+   particle scale and Eq. (12) reads that roughness as curvature: in the l = 2 drop the
+   mean kappa rose from 1.1 to 1.5-2.8 x 2/R and its l = 2 part took the wrong sign;
+   with the averaged normals it stays within 1.05-1.35 x 2/R
+   (``tests/test_surface_tension.py``, jittered sphere). One more loop over the
+   neighbour lists.
 
-4. **Force** (CSF, Eq. (8) with the paper's gradient): ``F_i = V_i kappa_i S_i`` with
-   ``S_i = sigma_air G_free + sum_k sigma_ik G_k`` (inward). A drop is pushed inward and
-   its pressure rises by 2 sigma / R (Young-Laplace). This is ``a = -sigma kappa |grad C|
-   n_out / rho`` of physics.md §7.4 for a single coefficient.
+4. **Force** (CSF, Eq. (8) with the paper's gradient). The paper's ``F_i = V_i kappa_i S_i``
+   with ``S_i = sigma_air G_free + sum_k sigma_ik G_k`` (inward) makes each particle carry
+   a fixed share V_i |S_i| of the surface delta function however spread or bunched its
+   layer is, so the force follows the packing of the outer particles, not the shape
+   (``benchmarks/rayleigh_diagnostics.py``: at R/d = 10 a purely radial l = 2
+   displacement of a relaxed sphere gave a generalised force of +0.23..+0.75 K eps, the
+   wrong sign, and a purely tangential one, which leaves the sphere a sphere,
+   -0.75..-1.33 K eps; the drop's l = 2 mode grew until it broke up). sphsolid applies
+
+       F_i = omega_i V_i kappa_i (1 + kappa_i delta / 2)^2 (S_i . n_i) n_i / Lambda_i ,
+
+   three deviations, each at its factor:
+
+   * ``/ Lambda_i`` (area normalisation): ``Lambda_i = sum_j D_j W2(t_ij)``, over i's
+     reliable own-phase neighbours and i, with W2 the 2D cubic spline (support H) and
+     t_ij the distance in the tangent plane of n_i, is the delta per unit area of
+     interface around i (0.92 on a flat lattice, 1 when exact), so A_i = D_i / Lambda_i
+     is the area i stands for and sum_i A_i over a patch is its area whatever the
+     packing. Radial / tangential generalised force on the relaxed sphere (all of step
+     4): -0.87..-0.90 / -0.04..0.00 K eps (``tests/test_surface_tension.py``: a patch's
+     area from a regular, a bunched and a spread top layer;
+     ``tests/test_validation_surface_tension.py``: the relaxed sphere).
+   * ``(S_i . n_i) n_i`` (along the normal): the paper's S_i tilts toward denser parts of
+     the layer (a tangential packing gradient tilts the colour gradient), and that
+     tangential part pulls the outer particles into clusters: in the l = 2 drop the
+     surface roughened until the mode grew (kinetic energy x 10 in 50 ms). Constant-sigma
+     CSF is normal to the interface (Brackbill et al. 1992), so only the normal part is
+     kept (``tests/test_surface_tension.py``, jittered sphere).
+   * ``(1 + kappa_i delta / 2)^2`` (interface area): Lambda_i measures area on the layer
+     of the particle centres, which lies about half a spacing inside the interface (the
+     outer particles' volumes reach beyond their centres), and the parallel interface
+     delta further out has (1 + kappa delta / 2)^2 times the area (a sphere:
+     ((r + delta)/r)^2). ``delta = _INTERFACE_OFFSET V_i^(1/3)`` with
+     ``_INTERFACE_OFFSET = 0.3``, a fitted constant: the reliable particles of a relaxed
+     drop (R/d = 10) sit 0.8 d inside its volume radius and a lattice sphere's 0.6 d, so
+     the particles fix delta no better than 0.3-0.8 d; 0.3 keeps the lattice spheroids'
+     surface-energy test (``tests/test_surface_tension.py``, within 20%) passing on
+     staircase surfaces (0.4 gives +22.5% at s = -0.1). Rayleigh period at R/d = 10 (the
+     validation test): -0.6% (delta = 0.3 d), -2.5% (0.4 d), -4.5% (0.5 d). Without the
+     factor (measured before the reliability ramp) the relaxed sphere's radial l = 2
+     force was -0.78 K eps and the period from it +16%.
+
+   A drop is pushed inward and its pressure rises by 2 sigma / R (Young-Laplace). For a
+   single coefficient this is ``a = -sigma kappa |grad C| n_out / rho`` of physics.md §7.4
+   with |grad C| V_i replaced by the area A_i (1 + kappa delta / 2)^2.
 
 Guards for sparse neighbourhoods: an isolated particle or coincident pair has
 grad W = 0, so |grad C| = 0 and no normal; a curvature denominator above
 ``-_DEN_MIN`` (a particle with almost no reliable neighbours: a full one gives -3)
-gives kappa = 0 instead of 0/0. No division by zero can happen anywhere.
+gives kappa = 0 instead of 0/0. In the force (``_force_factor``) Lambda is at least
+``_LAMBDA_MIN`` = 0.5 (a delta that sparse is no resolved interface, and is not enlarged
+more than twice), |kappa| at most that of a one-particle droplet, 3.22 / V^(1/3), and
+1 + kappa delta / 2 within [0.5, 1.5]; none of them acts on a resolved surface (R/d >= 4).
+No division by zero can happen anywhere.
 """
 from __future__ import annotations
 
@@ -79,16 +141,24 @@ from ..kernels import grad_factor, w
 
 #: |sum_j x_ij . grad W_ij V_j| below which the curvature is set to 0 (full neighbourhood: 3)
 _DEN_MIN = 1e-3
+#: smallest delta density per unit area Lambda that step 4 divides by (a resolved surface:
+#: 0.9-1.2); below it the delta is too sparse to be an interface and is not enlarged further
+_LAMBDA_MIN = 0.5
+#: how far beyond the particle layer the interface lies, in particle spacings V^(1/3)
+_INTERFACE_OFFSET = 0.3
 
 
 @njit(cache=True, parallel=True)
 def colour_gradient(kid, H, h, threshold, nb, x, volume, density, phase, sigma_air, sigma_pair,
-                    start, index, grad_c, stress_dir, normal, reliable):
+                    start, index, grad_c, stress_dir, normal, reliable, weight, delta):
     """Steps 1 and 2 for every moving particle ``i >= nb``.
 
     Writes ``grad_c`` (own-phase colour gradient, inward, 1/m), ``stress_dir`` (the
-    coefficient-weighted gradient S_i, N/m^2), ``normal`` (outward unit normal or 0) and
-    ``reliable`` (1 where a normal exists).
+    coefficient-weighted gradient S_i, N/m^2), ``normal`` (outward unit normal or 0),
+    ``reliable`` (1 where a normal exists), ``weight`` (omega_i, rising from 0 at the
+    threshold to 1 at twice it) and ``delta`` (D_i = omega_i V_i |G_own,i| [m^2], i's
+    share of the surface delta function before step 4's area normalisation; 0 where i is
+    not reliable).
     """
     n = x.shape[0]
     for q in prange(n - nb):
@@ -150,19 +220,23 @@ def colour_gradient(kid, H, h, threshold, nb, x, volume, density, phase, sigma_a
             normal[i, 1] = -oy / mag
             normal[i, 2] = -oz / mag
             reliable[i] = 1
+            om = (mag * h - threshold) / threshold if threshold > 0.0 else 1.0
+            om = min(om, 1.0)
+            weight[i] = om
+            delta[i] = om * vi * mag
         else:
             normal[i, 0] = 0.0
             normal[i, 1] = 0.0
             normal[i, 2] = 0.0
             reliable[i] = 0
+            weight[i] = 0.0
+            delta[i] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _divergence_sums(kid, H, nb, i, q, x, volume, phase, field, mask, start, index, tangent):
-    """(numerator, denominator) of Eq. (12) for particle i: pairs with mask[i] and mask[j].
-
-    ``tangent``: the denominator leaves out the component along ``field[i]`` (the
-    tangent-plane form of ``curvature_force``, where the field is the unit normal)."""
+def _divergence_sums(kid, H, nb, i, q, x, volume, phase, field, mask, start, index):
+    """(numerator, denominator) of Eq. (12) for particle i: pairs with mask[i] and mask[j]
+    (``curvature_force`` has the same loop with the tangent-plane denominator)."""
     num = 0.0
     den = 0.0
     pi = phase[i]
@@ -186,11 +260,7 @@ def _divergence_sums(kid, H, nb, i, q, x, volume, phase, field, mask, start, ind
             py = niy + field[j, 1]
             pz = niz + field[j, 2]
         num += g * (px * ex + py * ey + pz * ez)
-        if tangent:
-            en = ex * nix + ey * niy + ez * niz
-            den += g * (ex * ex + ey * ey + ez * ez - en * en)
-        else:
-            den += g * (ex * ex + ey * ey + ez * ez)
+        den += g * (ex * ex + ey * ey + ez * ez)
     return num, den
 
 
@@ -209,41 +279,141 @@ def reproducing_divergence(kid, H, nb, x, volume, phase, field, mask, start, ind
             out[i] = 0.0
             continue
         num, den = _divergence_sums(kid, H, nb, i, q, x, volume, phase, field, mask, start,
-                                    index, False)
+                                    index)
         out[i] = 3.0 * num / den if den < -_DEN_MIN else 0.0
 
 
+@njit(cache=True, inline="always")
+def _w2(t, H):
+    """The cubic spline in 2D, support H: ``40/(7 pi H^2)`` times the 3D kernel's shape."""
+    if t >= H:
+        return 0.0
+    q = t / H
+    k = 40.0 / (7.0 * math.pi * H * H)
+    if q <= 0.5:
+        return k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+    u = 1.0 - q
+    return 2.0 * k * u * u * u
+
+
+@njit(cache=True, inline="always")
+def _force_factor(k, v, lam):
+    """kappa (1 + kappa delta / 2)^2 / Lambda for the force of step 4, delta = V^(1/3) / 2
+    (the interface lies half a particle spacing beyond the particle layer). Guards for
+    what particles cannot resolve: |kappa| at most that of a one-particle droplet,
+    2 (4 pi / (3 V))^(1/3) = 3.22 / V^(1/3); 1 + kappa delta / 2 within [0.5, 1.5];
+    Lambda at least ``_LAMBDA_MIN``."""
+    c = v ** (1.0 / 3.0)
+    kmax = 3.2240 / c
+    k = min(max(k, -kmax), kmax)
+    f = min(max(1.0 + 0.5 * _INTERFACE_OFFSET * k * c, 0.5), 1.5)
+    return k * f * f / max(lam, _LAMBDA_MIN)
+
+
 @njit(cache=True, parallel=True)
-def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, stress_dir, start, index,
-                    kappa, force, apply=True):
-    """Steps 3 and 4: curvature kappa_i [1/m] and ``force[i] += V_i kappa_i S_i``.
+def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stress_dir, delta,
+                    start, index, kappa, area_norm, force, apply=True):
+    """Steps 3 and 4: curvature kappa_i [1/m], the delta density per unit area Lambda_i
+    (``area_norm``, dimensionless) and ``force[i] += V_i kappa_i S_i / Lambda_i``.
 
     The curvature is Eq. (11)'s corrected divergence with the matrix inverted in the
     tangent plane of n_i (see the module docstring):
     ``kappa = 2 sum phi_ij . grad W V_j / sum (|x_ij|^2 - (x_ij . n_i)^2) W'/r V_j``.
+    ``Lambda_i = sum_j D_j W2(t_ij)`` over i's reliable own-phase neighbours and i itself,
+    t_ij the distance in i's tangent plane (step 4 of the module docstring).
     """
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q
         if reliable[i] == 0:
             kappa[i] = 0.0
+            area_norm[i] = 0.0
             continue
-        num, den = _divergence_sums(kid, H, nb, i, q, x, volume, phase, normal, reliable,
-                                    start, index, True)
+        num = 0.0
+        den = 0.0
+        lam = delta[i] * _w2(0.0, H)
+        pi = phase[i]
+        nix = normal[i, 0]
+        niy = normal[i, 1]
+        niz = normal[i, 2]
+        for kk in range(start[q], start[q + 1]):
+            j = index[kk]
+            if j == i or j < nb or reliable[j] == 0:
+                continue
+            ex = x[i, 0] - x[j, 0]
+            ey = x[i, 1] - x[j, 1]
+            ez = x[i, 2] - x[j, 2]
+            r2 = ex * ex + ey * ey + ez * ez
+            g = grad_factor(kid, math.sqrt(r2), H) * volume[j] * weight[j]
+            en = ex * nix + ey * niy + ez * niz
+            if phase[j] == pi:
+                px = nix - normal[j, 0]
+                py = niy - normal[j, 1]
+                pz = niz - normal[j, 2]
+                if r2 < H * H:
+                    lam += delta[j] * _w2(math.sqrt(max(r2 - en * en, 0.0)), H)
+            else:  # normals are opposite across an interface
+                px = nix + normal[j, 0]
+                py = niy + normal[j, 1]
+                pz = niz + normal[j, 2]
+            num += g * (px * ex + py * ey + pz * ez)
+            den += g * (r2 - en * en)
         k = 2.0 * num / den if den < -_DEN_MIN else 0.0
         kappa[i] = k
+        area_norm[i] = lam
         if apply:
-            s = volume[i] * k
-            force[i, 0] += s * stress_dir[i, 0]
-            force[i, 1] += s * stress_dir[i, 1]
-            force[i, 2] += s * stress_dir[i, 2]
+            s = (weight[i] * volume[i] * _force_factor(k, volume[i], lam)
+                 * (stress_dir[i, 0] * nix + stress_dir[i, 1] * niy + stress_dir[i, 2] * niz))
+            force[i, 0] += s * nix
+            force[i, 1] += s * niy
+            force[i, 2] += s * niz
 
 
 @njit(cache=True, parallel=True)
-def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, kappa, stress_dir, start,
-                             index, kappa_s, force):
+def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, start, index,
+                     out):
+    """``out[i] = normalise(sum_j V_j W_ij n_j)`` over i's reliable same-phase neighbours
+    (i included): the normals the curvature is taken of with ``normal_smoothing``; 0
+    where i is not reliable, ``normal[i]`` where the sum vanishes."""
+    n = x.shape[0]
+    for q in prange(n - nb):
+        i = nb + q
+        if reliable[i] == 0:
+            out[i, 0] = 0.0
+            out[i, 1] = 0.0
+            out[i, 2] = 0.0
+            continue
+        wv = w(vkid, 0.0, H) * volume[i] * weight[i]
+        sx = wv * normal[i, 0]
+        sy = wv * normal[i, 1]
+        sz = wv * normal[i, 2]
+        for kk in range(start[q], start[q + 1]):
+            j = index[kk]
+            if j == i or j < nb or reliable[j] == 0 or phase[j] != phase[i]:
+                continue
+            ex = x[i, 0] - x[j, 0]
+            ey = x[i, 1] - x[j, 1]
+            ez = x[i, 2] - x[j, 2]
+            wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j] * weight[j]
+            sx += wv * normal[j, 0]
+            sy += wv * normal[j, 1]
+            sz += wv * normal[j, 2]
+        mag = math.sqrt(sx * sx + sy * sy + sz * sz)
+        if mag > 0.0:
+            out[i, 0] = sx / mag
+            out[i, 1] = sy / mag
+            out[i, 2] = sz / mag
+        else:
+            out[i, 0] = normal[i, 0]
+            out[i, 1] = normal[i, 1]
+            out[i, 2] = normal[i, 2]
+
+
+@njit(cache=True, parallel=True)
+def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, weight, kappa, normal,
+                             stress_dir, area_norm, start, index, kappa_s, force):
     """Shepard average of kappa over i's reliable same-phase neighbours (i included), then
-    ``force[i] += V_i kappa_s,i S_i``."""
+    ``force[i] += V_i kappa_s,i S_i / Lambda_i`` (``area_norm`` from ``curvature_force``)."""
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q
@@ -259,15 +429,19 @@ def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, kappa, str
             ex = x[i, 0] - x[j, 0]
             ey = x[i, 1] - x[j, 1]
             ez = x[i, 2] - x[j, 2]
-            wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j]
+            wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j] * weight[j]
             num += wv * kappa[j]
             den += wv
         k = num / den if den > 0.0 else 0.0
         kappa_s[i] = k
-        s = volume[i] * k
-        force[i, 0] += s * stress_dir[i, 0]
-        force[i, 1] += s * stress_dir[i, 1]
-        force[i, 2] += s * stress_dir[i, 2]
+        nx = normal[i, 0]
+        ny = normal[i, 1]
+        nz = normal[i, 2]
+        s = (weight[i] * volume[i] * _force_factor(k, volume[i], area_norm[i])
+             * (stress_dir[i, 0] * nx + stress_dir[i, 1] * ny + stress_dir[i, 2] * nz))
+        force[i, 0] += s * nx
+        force[i, 1] += s * ny
+        force[i, 2] += s * nz
 
 
 @njit(cache=True, parallel=True)

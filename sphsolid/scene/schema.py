@@ -242,6 +242,9 @@ class SurfaceTension:
     curvature_smoothing: bool = param(
         True, doc="paper_eq10: Shepard-average the curvature over each particle's "
                   "neighbours with a normal (damps particle-scale noise)")
+    normal_smoothing: bool = param(
+        True, doc="paper_eq10: take the curvature of the Shepard-averaged normals "
+                  "(a particle-scale rough surface otherwise reads as curved)")
     pairs: Tuple[SurfaceTensionPair, ...] = param(
         default_factory=tuple, doc="[[physics.surface_tension.pairs]]: interfacial "
                                    "tensions (paper_eq10 only; unlisted pairs: 0)")
