@@ -21,7 +21,9 @@ the drop oscillates but with a period 13-14% short of Rayleigh's, and whether th
 amplitude decays (-0.7 1/s) or grows (+1.5 1/s) depends on the axis of the same start
 (the run is chaotic); the static drop's parasitic speeds rise from 2e-3 to 5e-2 m/s and
 its Young-Laplace jump from +1.7% to +23%. It does not make the force per unit area
-independent of the packing, which is what the mode needs. No shipped scene uses it.
+independent of the packing, which is what the mode needs. No shipped scene uses it. All
+of this was measured before ``surface_tension_paper`` gave each particle the interface
+area it stands for (step 4 of its docstring), which fixed the mode without shifting.
 
 The law (Lind et al. 2012, Fick's law with the particle concentration C):
 
