@@ -127,7 +127,9 @@ grad W = 0, so |grad C| = 0 and no normal; a curvature denominator above
 gives kappa = 0 instead of 0/0. In the force (``_force_factor``) Lambda is at least
 ``_LAMBDA_MIN`` = 0.5 (a delta that sparse is no resolved interface, and is not enlarged
 more than twice), |kappa| at most that of a one-particle droplet, 3.22 / V^(1/3), and
-1 + kappa delta / 2 within [0.5, 1.5]; none of them acts on a resolved surface (R/d >= 4).
+1 + kappa delta / 2 within [0.5, 1.5]. None of them acted on the R/d = 10 drops measured
+(the lattice sphere, the relaxed one, the l = 2 drop at 0.05 and 0.12 s: Lambda 0.81-2.37,
+|kappa| d at most 0.6); the three-particle droplet needs them.
 No division by zero can happen anywhere.
 """
 from __future__ import annotations
