@@ -2,8 +2,9 @@
 count, and twice at the same thread count.
 
 Every compiled pass writes only its own particle's entries (no parallel reductions, no
-atomics) and the cell list orders neighbours by index, so the floating-point operations,
-and their order, do not depend on how ``prange`` splits the work.
+atomics) and the cell list lists each particle's neighbours in a fixed stencil order, so
+the floating-point operations, and their order, do not depend on how ``prange`` splits
+the work.
 
 The runs are in-process with ``numba.set_num_threads`` (restored afterwards); only where
 this process's Numba pool has fewer than 2 threads do they run in a child interpreter
@@ -120,6 +121,21 @@ alpha = 0.05
 JET_STEPS = 200
 
 
+# The shipped droplet (the paper's surface tension, with its averaged normals, area
+# normalisation and Shepard-smoothed curvature) at R/d = 5: 515 particles, no walls.
+DROP_STEPS = 120
+
+
+@pytest.fixture(scope="module")
+def drop_path(tmp_path_factory):
+    text = (Path(__file__).resolve().parent.parent / "scenes" / "droplet.toml").read_text()
+    assert "particle_spacing = 0.001 " in text
+    p = tmp_path_factory.mktemp("det") / "drop.toml"
+    p.write_text(text.replace("particle_spacing = 0.001 ", "particle_spacing = 0.002 "),
+                 encoding="utf-8")
+    return p
+
+
 @pytest.fixture(scope="module")
 def scene_path(tmp_path_factory):
     p = tmp_path_factory.mktemp("det") / "dam.toml"
@@ -231,6 +247,20 @@ def test_emitter_and_elastic_body_thread_count_and_repeat(jet_path, tmp_path):
     # the jet reached the block (its top is at z = 0.08 m)
     jet = ref["x"][ref["nb"] + 144:]
     assert jet[:, 2].min() < 0.09, jet[:, 2].min()
+    for n, res in results.items():
+        assert_identical(ref, res)
+    assert_identical(ref, again)
+
+
+def test_surface_tension_thread_count_and_repeat(drop_path, tmp_path):
+    """The droplet's surface-tension passes (several neighbour loops, per-particle
+    normals, weights and area sums): 1 and 2 threads (and all cores), and 2 threads
+    twice, give identical particles."""
+    counts = thread_counts()
+    results = runs(drop_path, counts, tmp_path / "a", DROP_STEPS)
+    again = runs(drop_path, [2], tmp_path / "b", DROP_STEPS)[2]
+    ref = results[1]
+    assert ref["steps"] == DROP_STEPS and ref["moved"] > 1e-6, ref["moved"]
     for n, res in results.items():
         assert_identical(ref, res)
     assert_identical(ref, again)
