@@ -119,18 +119,19 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
 
 
 def l2_force(sim, x) -> float:
-    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x."""
-    s = sim.state
-    s.x[:] = x
-    by_name = {p.name: p for p in sim.passes}
-    for name in ("neighbors", "density", "eos"):
-        by_name[name].run(sim)
-    s.force[:] = 0.0
-    for name in ("surface_normal", "surface_curvature", "surface_tension"):
-        if name in by_name:
-            by_name[name].run(sim)
-    X = s.x - s.x.mean(axis=0)
-    return float(np.sum(s.force * X * np.array([-1.0, -1.0, 2.0])))
+    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x
+    (``benchmarks/rayleigh_diagnostics.py``'s ``surface_q``, the check this test makes)."""
+    import sys
+    from pathlib import Path
+
+    bench = str(Path(__file__).resolve().parent.parent / "benchmarks")
+    sys.path.insert(0, bench)
+    try:
+        import rayleigh_diagnostics
+    finally:
+        sys.path.remove(bench)
+    sim.state.x[:] = x
+    return rayleigh_diagnostics.surface_q(sim)
 
 
 def test_l2_force_follows_the_shape_not_the_packing():
