@@ -31,6 +31,27 @@ def loadavg() -> list[float]:
         return []
 
 
+def _cpu_busy_s() -> float | None:
+    """Seconds of CPU time every process on this machine has used since boot (all cores,
+    from ``/proc/stat``: user + nice + system + irq + softirq + steal), or None."""
+    try:
+        f = Path("/proc/stat").read_text().splitlines()[0].split()
+    except (OSError, IndexError):
+        return None
+    if f[0] != "cpu" or len(f) < 8:
+        return None
+    ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+    user, nice, system, _idle, _iowait, irq, softirq = (int(x) for x in f[1:8])
+    steal = int(f[8]) if len(f) > 8 else 0
+    return (user + nice + system + irq + softirq + steal) / ticks
+
+
+def _own_cpu_s() -> float:
+    """CPU seconds of this process and of its children that have been waited for."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def git_revision() -> str | None:
     try:
         out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
@@ -65,6 +86,7 @@ def machine_info(threads: int | None = None) -> dict:
         "loadavg_start": loadavg(),
         "started": time.strftime("%Y-%m-%d %H:%M:%S %z"),
         "argv": sys.argv,
+        "_cpu_start": (_cpu_busy_s(), _own_cpu_s(), time.monotonic()),
     }
     return info
 
@@ -80,19 +102,42 @@ def _cpu_model() -> str:
 
 
 def finish_machine(info: dict) -> dict:
+    """End of the run: load average, and ``other_cores``, the CPU time that processes other
+    than this run (this process and its reaped children) used per second of the run, in
+    cores: 0 on an idle machine, whatever this run's own thread count."""
     info["loadavg_end"] = loadavg()
     info["finished"] = time.strftime("%Y-%m-%d %H:%M:%S %z")
+    busy0, own0, t0 = info.pop("_cpu_start", (None, None, None))
+    busy1, own1, t1 = _cpu_busy_s(), _own_cpu_s(), time.monotonic()
+    if busy0 is not None and busy1 is not None and t1 > t0:
+        info["run_cpu_s"] = own1 - own0
+        info["other_cores"] = max(0.0, (busy1 - busy0) - (own1 - own0)) / (t1 - t0)
     return info
 
 
+#: other processes' average use, in cores, from which a report calls the machine busy
+BUSY_OTHER_CORES = 0.25
+
+
 def busy_warning(info: dict, cores: int | None = None) -> str:
-    """A line for the report when the machine was not idle (1-minute load >= 1)."""
+    """A line for the report when something else ran beside the benchmark.
+
+    With ``other_cores`` (``finish_machine``): busy when other processes used 0.25 cores or
+    more on average over the run. Older records have only the load average, which counts
+    the run's own threads too; there the 1-minute figure at the start (before the run)
+    decides, as in the older reports."""
     la = info.get("loadavg_start") or [0.0]
     la_end = info.get("loadavg_end") or [0.0]
-    worst = max(la[0], la_end[0])
-    if worst >= 1.0:
+    other = info.get("other_cores")
+    if other is not None:
+        if other >= BUSY_OTHER_CORES:
+            return (f"**Machine was busy**: other processes used {other:.2f} of "
+                    f"{info['cpu_count']} cores on average during the run; timings are noisy.")
+        return ""
+    if max(la[0], la_end[0]) >= 1.0:
         return (f"**Machine was busy** (1-min load average {la[0]:.2f} at start, "
-                f"{la_end[0]:.2f} at end, {info['cpu_count']} cores): timings are noisy.")
+                f"{la_end[0]:.2f} at end, {info['cpu_count']} cores, this run's own threads "
+                f"included): timings are noisy.")
     return ""
 
 
@@ -136,7 +181,10 @@ def machine_md(info: dict) -> list[str]:
              f"({info['numba_threading_layer']} layer), numpy {v['numpy']}, "
              f"Python {v['python']}, sphsolid {v['sphsolid']} (git {info['git']}). "
              f"Load average (1, 5, 15 min) {info['loadavg_start']} at start, "
-             f"{info.get('loadavg_end')} at end; {info['started']}."]
+             f"{info.get('loadavg_end')} at end; {info['started']}."
+             + (f" Other processes used {info['other_cores']:.2f} cores on average during "
+                f"the run (CPU time of the whole machine less this run's)."
+                if info.get("other_cores") is not None else "")]
     warn = busy_warning(info)
     if warn:
         lines += ["", warn]
