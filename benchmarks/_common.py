@@ -131,8 +131,9 @@ def busy_warning(info: dict, cores: int | None = None) -> str:
     other = info.get("other_cores")
     if other is not None:
         if other >= BUSY_OTHER_CORES:
-            return (f"**Machine was busy**: other processes used {other:.2f} of "
-                    f"{info['cpu_count']} cores on average during the run; timings are noisy.")
+            return (f"**Machine was busy**: other processes (and the hypervisor's steal time) "
+                    f"used {other:.2f} of {info['cpu_count']} cores on average during the "
+                    f"run; timings are noisy.")
         return ""
     if max(la[0], la_end[0]) >= 1.0:
         return (f"**Machine was busy** (1-min load average {la[0]:.2f} at start, "
@@ -182,8 +183,9 @@ def machine_md(info: dict) -> list[str]:
              f"Python {v['python']}, sphsolid {v['sphsolid']} (git {info['git']}). "
              f"Load average (1, 5, 15 min) {info['loadavg_start']} at start, "
              f"{info.get('loadavg_end')} at end; {info['started']}."
-             + (f" Other processes used {info['other_cores']:.2f} cores on average during "
-                f"the run (CPU time of the whole machine less this run's)."
+             + (f" Other processes (and the hypervisor's steal time) used "
+                f"{info['other_cores']:.2f} cores on average during the run (CPU time of the "
+                f"whole machine less this run's)."
                 if info.get("other_cores") is not None else "")]
     warn = busy_warning(info)
     if warn:

@@ -355,6 +355,16 @@ def build_cases(quick: bool = False) -> list[dict]:
         C.append(_case("dam_break", "speed_factor", sf, d0,
                        [f"physics.pressure.speed_factor={sf}"], Q))
     if not Q:
+        # the same speeds of sound with alpha c held at the shipped value: Monaghan's
+        # viscosity alpha h c / 10 stays what the scene's alpha = 0.05 was calibrated to at
+        # speed factor 10, so these rows separate compressibility from dissipation
+        for sf in (20, 40):
+            alpha = 0.05 * 10.0 / sf
+            C.append(_case("dam_break", "speed_factor", sf, d0,
+                           [f"physics.pressure.speed_factor={sf}",
+                            f"physics.artificial_viscosity.alpha={alpha:g}"], Q,
+                           label=f"speed_factor={sf}, alpha={alpha:g} (alpha c fixed)"))
+    if not Q:
         for d in (0.02, 0.04 / 6):
             C.append(_case("dam_break", "particle_spacing", d, d, quick=Q))
         C.append(_case("dam_break", "kernel", "mueller2003", d0,

@@ -72,22 +72,23 @@ def combine(runs: list[list[dict]]) -> list[dict]:
 
 
 def combine_parts(parts: list[dict]) -> dict:
-    """One result from runs of disjoint studies (``--only``): their cases side by side,
-    each run's machine line kept (``render`` prints them all)."""
-    studies = [{r["study"] for r in p["results"]} for p in parts]
-    for a in range(len(parts)):
-        for b in range(a):
-            if studies[a] & studies[b]:
-                raise SystemExit(f"--from-json: study {sorted(studies[a] & studies[b])} "
-                                 f"appears in two of the files")
+    """One result from several runs (``--only``): their cases side by side, each run's
+    machine line kept (``render`` prints them all). A study found in several files is taken
+    from the last of them, whole: a rerun of one study replaces it."""
     if len({p["quick"] for p in parts}) > 1:
         raise SystemExit("--from-json: quick and full runs cannot be combined")
+    source = {}  # study -> index of the last part that has it
+    for k, p in enumerate(parts):
+        for r in p["results"]:
+            source[r["study"]] = k
+    taken = [sorted(st for st, k in source.items() if k == i) for i in range(len(parts))]
     res = dict(parts[0])
-    res["results"] = [r for p in parts for r in p["results"]]
+    res["results"] = [r for i, p in enumerate(parts) for r in p["results"]
+                      if source[r["study"]] == i]
     annotate(res["results"])
-    res["parts"] = [{"studies": sorted(st), "executor": p["executor"], "threads": p["threads"],
+    res["parts"] = [{"studies": st, "executor": p["executor"], "threads": p["threads"],
                      "repeats": p["repeats"], "machine": p["machine"]}
-                    for st, p in zip(studies, parts)]
+                    for st, p in zip(taken, parts) if st]
     return res
 
 
@@ -227,7 +228,8 @@ def main(argv=None) -> int:
     ap.add_argument("--list", action="store_true", help="print the cases and exit")
     ap.add_argument("--from-json", metavar="PATH", nargs="+",
                     help="re-render the table and plot of earlier runs' JSON; run nothing. "
-                         "Several files (runs of different --only studies) are combined")
+                         "Several files (runs of --only studies) are combined; a study in "
+                         "several is taken from the last")
     ap.add_argument("--out", default=None)
     ap.add_argument("--name", default=None, help="result file stem (default accuracy_cost)")
     args = ap.parse_args(argv)

@@ -50,7 +50,7 @@ def test_runs_of_different_studies_combine_into_one_table(tmp_path):
     (the committed first sitting of the full study, a single run, split in two) make one
     table with every case, each study's
     Pareto front and ratios as in the whole run, and each part's machine line; a study in
-    two files is refused."""
+    two files is taken from the later one (a rerun of one study replaces it)."""
     import json
 
     sys.path.insert(0, str(BENCH))
@@ -77,5 +77,18 @@ def test_runs_of_different_studies_combine_into_one_table(tmp_path):
             assert got[key(r)][field] == r[field], (key(r), field)
     md = (tmp_path / "ab.md").read_text()
     assert md.count("Machine:") == 2 and studies[0] in md
-    with pytest.raises(SystemExit):
-        AC.main(["--from-json", str(pa), str(pa), "--out", str(tmp_path), "--name", "aa"])
+    # rerun of studies[0] (its errors marked) spliced into the whole run
+    rerun = dict(a)
+    rerun["results"] = [dict(r, error=r["error"] * 2 if r["error"] else r["error"])
+                        for r in a["results"]]
+    pw, pr = tmp_path / "whole.json", tmp_path / "rerun.json"
+    pw.write_text(json.dumps(whole))
+    pr.write_text(json.dumps(rerun))
+    assert AC.main(["--from-json", str(pw), str(pr), "--out", str(tmp_path), "--name", "wr"]) == 0
+    wr = json.loads((tmp_path / "wr.json").read_text())
+    assert sorted(key(r) for r in wr["results"]) == sorted(key(r) for r in whole["results"])
+    for r in wr["results"]:
+        src = rerun if r["study"] == studies[0] else whole
+        want = next(x for x in src["results"] if key(x) == key(r))
+        assert r["error"] == want["error"], key(r)
+    assert [p["studies"] for p in wr["parts"]] == [studies[1:], [studies[0]]]

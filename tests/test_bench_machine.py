@@ -41,7 +41,7 @@ def test_busy_warning_uses_other_processes_not_the_load_average(C):
     # a 2-thread benchmark alone: the load average reads ~2 at its end, other processes ~0
     assert C.busy_warning(dict(base, other_cores=0.05)) == ""
     msg = C.busy_warning(dict(base, other_cores=0.8))
-    assert "busy" in msg and "0.80 of 2 cores" in msg
+    assert "busy" in msg and "used 0.80 of 2 cores" in msg
     # older records (no other_cores): the load average, as before
     assert "busy" in C.busy_warning(base)
     assert C.busy_warning(dict(base, loadavg_end=[0.5, 0.5, 0.5])) == ""
