@@ -123,9 +123,10 @@ def busy_warning(info: dict, cores: int | None = None) -> str:
     """A line for the report when something else ran beside the benchmark.
 
     With ``other_cores`` (``finish_machine``): busy when other processes used 0.25 cores or
-    more on average over the run. Older records have only the load average, which counts
-    the run's own threads too; there the 1-minute figure at the start (before the run)
-    decides, as in the older reports."""
+    more on average over the run. Older records have only the load average; there the old
+    rule stays (the 1-minute figure at the start or the end reaching 1), which over-reports
+    because the end figure counts the run's own threads, and the line says so. Children
+    that are not waited for count as other processes: that errs towards "busy"."""
     la = info.get("loadavg_start") or [0.0]
     la_end = info.get("loadavg_end") or [0.0]
     other = info.get("other_cores")
