@@ -85,6 +85,26 @@ def surface_q(sim) -> float:
     return float(np.sum(s.force * X * np.array([-1.0, -1.0, 2.0])))
 
 
+#: Rayleigh's l = 2 stiffness: Q = -K eps for the radial displacement eps r P2(cos theta)
+K_RAYLEIGH = 2 * SIGMA * 4 * math.pi * R * R * 0.8
+
+
+def l2_displacements(x0: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The l = 2 flow map's displacement of the points ``x0`` about their centroid, split
+    into its radial part ``eps r P2(cos theta) e_r`` and its tangential part
+    ``-1.5 eps r sin(theta) cos(theta) e_theta`` (the latter keeps a sphere a sphere)."""
+    X = x0 - x0.mean(axis=0)
+    r = np.linalg.norm(X, axis=1)
+    ct = X[:, 2] / r
+    st = np.sqrt(np.maximum(1.0 - ct * ct, 0.0))
+    phi = np.arctan2(X[:, 1], X[:, 0])
+    e_r = X / r[:, None]
+    e_t = np.stack([ct * np.cos(phi), ct * np.sin(phi), -st], axis=1)
+    xi_r = eps * r * (1.5 * ct * ct - 0.5)   # eps r P2(cos theta)
+    xi_t = -1.5 * eps * r * st * ct          # the l = 2 flow map's tangential part
+    return xi_r[:, None] * e_r, xi_t[:, None] * e_t
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--Rd", type=float, default=10.0)
@@ -108,22 +128,14 @@ def main(argv=None):
     asm = assemble(sc)
     sim = Simulation(sc, asm)
     s = sim.state
-    X = x0 - x0.mean(axis=0)
-    r = np.linalg.norm(X, axis=1)
-    ct = X[:, 2] / r
-    st = np.sqrt(np.maximum(1.0 - ct * ct, 0.0))
-    phi = np.arctan2(X[:, 1], X[:, 0])
-    e_r = X / r[:, None]
-    e_t = np.stack([ct * np.cos(phi), ct * np.sin(phi), -st], axis=1)
-    K = 2 * SIGMA * 4 * math.pi * R * R * 0.8
+    K = K_RAYLEIGH
     print(f"{args.model}{' (uncapped colour volumes)' if args.uncapped_volume else ''}, "
           f"relaxed sphere R/d = {args.Rd:g}, {len(x0)} particles; "
           f"Rayleigh K = {K:.3e} N m")
     for eps in (0.02, -0.02, 0.05, -0.05):
-        xi_r = eps * r * (1.5 * ct * ct - 0.5)   # eps r P2(cos theta)
-        xi_t = -1.5 * eps * r * st * ct          # the l = 2 flow map's tangential part
-        for name, xi in (("full", xi_r[:, None] * e_r + xi_t[:, None] * e_t),
-                         ("radial", xi_r[:, None] * e_r), ("tangential", xi_t[:, None] * e_t)):
+        radial, tangential = l2_displacements(x0, eps)
+        for name, xi in (("full", radial + tangential), ("radial", radial),
+                         ("tangential", tangential)):
             s.x[:] = x0 + xi
             q = surface_q(sim)
             print(f"  eps {eps:+.2f} {name:10s}: Q = {q:+.3e} N m = {q / (K * eps):+.2f} K eps "

@@ -118,9 +118,8 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
     assert abs(mueller[0] - 1.0) > abs(paper[0] - 1.0)
 
 
-def l2_force(sim, x) -> float:
-    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x
-    (``benchmarks/rayleigh_diagnostics.py``'s ``surface_q``, the check this test makes)."""
+def _diagnostics():
+    """``benchmarks/rayleigh_diagnostics.py`` (not a package: imported from its folder)."""
     import sys
     from pathlib import Path
 
@@ -130,8 +129,14 @@ def l2_force(sim, x) -> float:
         import rayleigh_diagnostics
     finally:
         sys.path.remove(bench)
+    return rayleigh_diagnostics
+
+
+def l2_force(sim, x) -> float:
+    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x
+    (``benchmarks/rayleigh_diagnostics.py``'s ``surface_q``, the check this test makes)."""
     sim.state.x[:] = x
-    return rayleigh_diagnostics.surface_q(sim)
+    return _diagnostics().surface_q(sim)
 
 
 def test_l2_force_follows_the_shape_not_the_packing():
@@ -145,17 +150,13 @@ def test_l2_force_follows_the_shape_not_the_packing():
     x0 = relaxed_drop(10.0)
     sc = drop_scene("paper_eq10", 10.0)
     sim = Simulation(sc, assemble(sc))
-    X = x0 - x0.mean(axis=0)
-    r = np.linalg.norm(X, axis=1)
-    ct = X[:, 2] / r
-    st = np.sqrt(np.maximum(1.0 - ct * ct, 0.0))
-    phi = np.arctan2(X[:, 1], X[:, 0])
-    e_r = X / r[:, None]
-    e_t = np.stack([ct * np.cos(phi), ct * np.sin(phi), -st], axis=1)
-    K = 2 * SIGMA * 4 * np.pi * R * R * 0.8
+    D = _diagnostics()
+    assert (D.R, D.SIGMA) == (R, SIGMA)  # K below is Rayleigh's for this test's drop
+    K = D.K_RAYLEIGH  # 2 sigma 4 pi R^2 4/5
     for eps in (0.05, -0.05):
-        radial = l2_force(sim, x0 + (eps * r * (1.5 * ct * ct - 0.5))[:, None] * e_r) / (K * eps)
-        tangential = l2_force(sim, x0 + (-1.5 * eps * r * st * ct)[:, None] * e_t) / (K * eps)
+        xi_r, xi_t = D.l2_displacements(x0, eps)
+        radial = l2_force(sim, x0 + xi_r) / (K * eps)
+        tangential = l2_force(sim, x0 + xi_t) / (K * eps)
         print(f"eps {eps:+.2f}: radial {radial:+.2f} K eps, tangential {tangential:+.2f} K eps")
         assert abs(radial + 1.0) < 0.25
         assert abs(tangential) < 0.15
