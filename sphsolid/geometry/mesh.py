@@ -54,19 +54,33 @@ def winding_numbers(points, vertices, faces):
     """Generalised winding number of every point with respect to the triangle mesh."""
     out = np.zeros(points.shape[0])
     for p in prange(points.shape[0]):
+        px = points[p, 0]
+        py = points[p, 1]
+        pz = points[p, 2]
         total = 0.0
         for t in range(faces.shape[0]):
-            a = vertices[faces[t, 0]] - points[p]
-            b = vertices[faces[t, 1]] - points[p]
-            c = vertices[faces[t, 2]] - points[p]
-            la = math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-            lb = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
-            lc = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
-            det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                   + a[2] * (b[0] * c[1] - b[1] * c[0]))
-            ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-            ac = a[0] * c[0] + a[1] * c[1] + a[2] * c[2]
-            bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2]
+            # scalars, not 3-vectors: an array expression here allocates on every face
+            # (duck.obj, 3,960 sites x 12,268 faces, 2 threads: 2.6 s with vectors, 0.6 s)
+            ia = faces[t, 0]
+            ib = faces[t, 1]
+            ic = faces[t, 2]
+            a0 = vertices[ia, 0] - px
+            a1 = vertices[ia, 1] - py
+            a2 = vertices[ia, 2] - pz
+            b0 = vertices[ib, 0] - px
+            b1 = vertices[ib, 1] - py
+            b2 = vertices[ib, 2] - pz
+            c0 = vertices[ic, 0] - px
+            c1 = vertices[ic, 1] - py
+            c2 = vertices[ic, 2] - pz
+            la = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            lb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            lc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+            det = (a0 * (b1 * c2 - b2 * c1) - a1 * (b0 * c2 - b2 * c0)
+                   + a2 * (b0 * c1 - b1 * c0))
+            ab = a0 * b0 + a1 * b1 + a2 * b2
+            ac = a0 * c0 + a1 * c1 + a2 * c2
+            bc = b0 * c0 + b1 * c1 + b2 * c2
             den = la * lb * lc + ab * lc + ac * lb + bc * la
             total += 2.0 * math.atan2(det, den)
         out[p] = total / (4.0 * math.pi)
