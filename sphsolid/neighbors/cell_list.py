@@ -8,8 +8,10 @@ measured 15% cheaper on duck_sink's 22,884 particles (``benchmarks/README.md``).
 
 1. cell index of every particle (parallel);
 2. counting sort into ``cell_start`` and a sorted particle order (serial, stable, O(N));
-3. one parallel pass over the stencil writes each query's neighbours, in stencil order,
-   into a fixed-width row (widened and redone in the rare step that overflows it);
+3. one parallel pass over the stencil, queries in cell order, writes each query's
+   neighbours, in stencil order, into a fixed-width row (widened and redone in the rare
+   step that overflows it); queries in cell order share their stencil cells in cache
+   (4-10% faster than in index order on the duck scenes, the same lists);
 4. the rows are compacted into CSR (a serial prefix sum, a parallel copy).
 
 With a skin ``delta > 0`` (Verlet 1967's neighbour list, as in molecular dynamics) steps
@@ -82,26 +84,47 @@ def _gather_sorted(x, order, xs):
         xs[k, 2] = x[j, 2]
 
 
+@njit(cache=True)
+def _moving_in_cell_order(order, first, qorder):
+    """Sorted positions k of the query particles (index >= first), in cell order."""
+    m = 0
+    for k in range(order.shape[0]):
+        if order[k] >= first:
+            qorder[m] = k
+            m += 1
+
+
 @njit(cache=True, parallel=True)
-def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, reach, cell_start, order, cap, rows,
+def _fill_capped(xs, first, R2, dims, reach, cell, cell_start, order, qorder, cap, rows,
                  counts):
-    """One pass over the stencil of (2 reach + 1)^3 cells: neighbours of query q go to
-    rows[q*cap : q*cap+cap] in stencil order; ``counts[q]`` is the true count even when it
-    exceeds ``cap``."""
-    for q in prange(x.shape[0] - first):
-        i = q + first
-        cx, cy, cz = _cell_of(x[i], lo, inv_cell, dims)
+    """One pass over the stencil of (2 reach + 1)^3 cells: the neighbours of query q go to
+    rows[q*cap : q*cap+cap] in stencil order, as sorted positions k (``order[k]`` is the
+    particle); ``counts[q]`` is the true count even when it exceeds ``cap``.
+
+    Queries run in cell order (``qorder``), so that neighbouring queries, and one thread's
+    consecutive queries, read the same stencil cells; the query's cell is the one it was
+    sorted into (``cell``)."""
+    nx = dims[0]
+    ny = dims[1]
+    for t in prange(qorder.shape[0]):
+        kq = qorder[t]
+        i = order[kq]
+        q = i - first
+        ci = cell[i]
+        cx = ci % nx
+        cy = (ci // nx) % ny
+        cz = ci // (nx * ny)
         k0 = q * cap
         c = 0
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
+        xi = xs[kq, 0]
+        yi = xs[kq, 1]
+        zi = xs[kq, 2]
         x0 = max(cx - reach, 0)
-        x1 = min(cx + reach, dims[0] - 1)
+        x1 = min(cx + reach, nx - 1)
         for z in range(max(cz - reach, 0), min(cz + reach, dims[2] - 1) + 1):
-            for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
+            for y in range(max(cy - reach, 0), min(cy + reach, ny - 1) + 1):
                 # the cells of a stencil row are consecutive in the sorted order
-                row = (z * dims[1] + y) * dims[0]
+                row = (z * ny + y) * nx
                 for k in range(cell_start[row + x0], cell_start[row + x1 + 1]):
                     ex = xi - xs[k, 0]
                     ey = yi - xs[k, 1]
@@ -109,8 +132,8 @@ def _fill_capped(x, xs, first, H2, lo, inv_cell, dims, reach, cell_start, order,
                     # branch-free: every candidate is written, kept only if close (a
                     # data-dependent branch here is mispredicted on a sixth of the candidates)
                     if c < cap:
-                        rows[k0 + c] = order[k]
-                    c += ex * ex + ey * ey + ez * ez < H2
+                        rows[k0 + c] = k
+                    c += ex * ex + ey * ey + ez * ez < R2
         counts[q] = c
 
 
@@ -161,11 +184,12 @@ def _max_displacement2(x, x0):
 
 
 @njit(cache=True, parallel=True)
-def _compact(rows, cap, start, index):
+def _compact(rows, cap, order, start, index):
+    """CSR of the capped rows, sorted positions translated to particle indices."""
     for q in prange(start.shape[0] - 1):
         a = start[q]
         for k in range(start[q + 1] - a):
-            index[a + k] = rows[q * cap + k]
+            index[a + k] = order[rows[q * cap + k]]
 
 
 class CellList:
@@ -200,6 +224,7 @@ class CellList:
         self._cell = np.empty(0, dtype=np.int64)
         self._order = np.empty(0, dtype=np.int64)
         self._xs = np.empty((0, 3), dtype=np.float64)
+        self._qorder = np.empty(0, dtype=np.int64)
         self._cell_start = np.zeros(self.ncells + 1, dtype=np.int64)
         self._counts = np.empty(0, dtype=np.int64)
         self.start = np.zeros(1, dtype=np.int64)
@@ -269,16 +294,19 @@ class CellList:
         if self._counts.shape[0] != m:
             self._counts = np.empty(m, dtype=np.int64)
             self.start = np.zeros(m + 1, dtype=np.int64)
-        H2 = radius * radius
+        if self._qorder.shape[0] != m:
+            self._qorder = np.empty(m, dtype=np.int64)
+        R2 = radius * radius
         _assign_cells(x, self.lo, self.inv_cell, self.dims, self._cell)
         _counting_sort(self._cell, self.ncells, self._cell_start, self._order)
         _gather_sorted(x, self._order, self._xs)
+        _moving_in_cell_order(self._order, first, self._qorder)
         while True:
             if self._rows.shape[0] < m * self.cap:
                 self._rows = np.empty(m * self.cap, dtype=np.int32)
-            _fill_capped(x, self._xs, first, H2, self.lo, self.inv_cell, self.dims, self.reach,
-                         self._cell_start,
-                         self._order, self.cap, self._rows, self._counts)
+            _fill_capped(self._xs, first, R2, self.dims, self.reach, self._cell,
+                         self._cell_start, self._order, self._qorder, self.cap, self._rows,
+                         self._counts)
             most = int(self._counts.max()) if m else 0
             if most <= self.cap:
                 break
@@ -287,5 +315,5 @@ class CellList:
         total = int(self.start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-        _compact(self._rows, self.cap, self.start, self.index)
+        _compact(self._rows, self.cap, self._order, self.start, self.index)
         return self.start, self.index[:total]
