@@ -2,6 +2,8 @@
 
     python benchmarks/paper_table.py                 # full: shipped scenes, 2 threads
     python benchmarks/paper_table.py --quick         # seconds-long smoke run (d = 2 cm)
+    python benchmarks/paper_table.py --ab simulation.cell_order=false --name paper_table_ab
+                                                     # and side by side with a setting
 
 For ``scenes/duck_stream.toml`` (about 8,000 particles once the tap has emitted its budget)
 and ``scenes/duck_sink.toml`` (about 22,900 particles) at the shipped accuracy, the scene is
@@ -39,8 +41,9 @@ def emission_end(sim) -> float:
     return t_end
 
 
-def measure_scene(name: str, overrides, threads: int, frames: int, repeats: int,
-                  warmup: str) -> dict:
+def prepare(name: str, overrides, threads: int, warmup: str):
+    """The scene built and advanced through its warm-up: (sim, frames done, warm-up frames,
+    warm-up wall seconds)."""
     import numba
 
     from sphsolid.assemble import assemble
@@ -52,7 +55,6 @@ def measure_scene(name: str, overrides, threads: int, frames: int, repeats: int,
     scene = load_scene(path, list(overrides))
     sim = Simulation(scene, assemble(scene, path))
     fps = scene.simulation.fps
-    frame = 1.0 / fps
     t0 = time.perf_counter()
     sim.refresh_fields()
     if warmup == "auto":
@@ -61,46 +63,86 @@ def measure_scene(name: str, overrides, threads: int, frames: int, repeats: int,
         w_frames = math.ceil(emission_end(sim) * fps - 1e-9) + 1 if sim.asm.emitters else 3
     else:
         w_frames = int(warmup)
-    k = 0
     for k in range(1, w_frames + 1):
-        sim.advance_to(k * frame)
-    warm_wall = time.perf_counter() - t0
-    windows = []
-    for _ in range(repeats):
-        before = dict(sim.timers)
-        steps0, n0 = sim.steps, sim.state.n - sim.state.n_boundary
-        tw = time.perf_counter()
-        nstep_particles = 0
-        for _f in range(frames):
-            k += 1
-            s_before = sim.steps
-            sim.advance_to(k * frame)
-            nstep_particles += (sim.steps - s_before) * (sim.state.n - sim.state.n_boundary)
-        wall = time.perf_counter() - tw
-        steps = sim.steps - steps0
-        n1 = sim.state.n - sim.state.n_boundary
-        windows.append({
-            "t_start": (k - frames) * frame, "t_end": k * frame, "wall_s": wall,
-            "steps": steps, "moving_particles_start": n0, "moving_particles_end": n1,
-            "s_per_frame": wall / frames, "steps_per_frame": steps / frames,
-            "ms_per_step": 1e3 * wall / max(steps, 1),
-            # particle count can grow inside a frame (emitter): use the end-of-frame count
-            "us_per_particle_step": 1e6 * wall / max(nstep_particles, 1),
-            "s_per_pass": {p: sim.timers[p] - before[p] for p in sim.timers},
-        })
+        sim.advance_to(k / fps)
+    return sim, w_frames, w_frames, time.perf_counter() - t0
+
+
+def time_window(sim, k: int, frames: int) -> dict:
+    """Time frames k+1 .. k+frames (the simulation is at frame k)."""
+    fps = sim.scene.simulation.fps
+    before = dict(sim.timers)
+    co0 = sim.cell_order_seconds
+    steps0, n0 = sim.steps, sim.state.n - sim.state.n_boundary
+    tw = time.perf_counter()
+    nstep_particles = 0
+    for f in range(1, frames + 1):
+        s_before = sim.steps
+        sim.advance_to((k + f) / fps)
+        nstep_particles += (sim.steps - s_before) * (sim.state.n - sim.state.n_boundary)
+    wall = time.perf_counter() - tw
+    steps = sim.steps - steps0
+    n1 = sim.state.n - sim.state.n_boundary
+    return {
+        "t_start": k / fps, "t_end": (k + frames) / fps, "wall_s": wall,
+        "steps": steps, "moving_particles_start": n0, "moving_particles_end": n1,
+        "s_per_frame": wall / frames, "steps_per_frame": steps / frames,
+        "ms_per_step": 1e3 * wall / max(steps, 1),
+        # particle count can grow inside a frame (emitter): use the end-of-frame count
+        "us_per_particle_step": 1e6 * wall / max(nstep_particles, 1),
+        "s_per_pass": {**{p: sim.timers[p] - before[p] for p in sim.timers},
+                       "cell_order (frame start)": sim.cell_order_seconds - co0},
+    }
+
+
+def summarize(name: str, sim, overrides, frames: int, w_frames: int, warm_wall: float,
+              windows: list) -> dict:
+    import numba
+
     med = {key: C.median([w[key] for w in windows])
            for key in ("s_per_frame", "steps_per_frame", "ms_per_step", "us_per_particle_step")}
-    pass_med = {p: C.median([w["s_per_pass"][p] / frames for w in windows]) for p in sim.timers}
+    pass_med = {p: C.median([w["s_per_pass"][p] / frames for w in windows])
+                for p in windows[0]["s_per_pass"]}
     paper = C.PAPER_S_PER_FRAME[name]
+    path = C.SCENES / f"{name}.toml"
     return {
-        "scene": str(path.relative_to(C.ROOT)), "overrides": list(overrides), "fps": fps,
+        "scene": str(path.relative_to(C.ROOT)), "overrides": list(overrides),
+        "fps": sim.scene.simulation.fps,
         "threads": numba.get_num_threads(), "warmup_frames": w_frames,
-        "warmup_wall_s": warm_wall, "frames_per_window": frames, "repeats": repeats,
+        "warmup_wall_s": warm_wall, "frames_per_window": frames, "repeats": len(windows),
         "moving_particles": sim.state.n - sim.state.n_boundary,
         "wall_particles": sim.state.n_boundary, "passes": sim.pass_names,
         "median": med, "s_per_frame_per_pass_median": pass_med, "windows": windows,
         "paper_s_per_frame": paper, "ratio_to_paper": med["s_per_frame"] / paper,
     }
+
+
+def measure_scene(name: str, overrides, threads: int, frames: int, repeats: int,
+                  warmup: str) -> dict:
+    sim, k, w_frames, warm_wall = prepare(name, overrides, threads, warmup)
+    windows = []
+    for _ in range(repeats):
+        windows.append(time_window(sim, k, frames))
+        k += frames
+    return summarize(name, sim, overrides, frames, w_frames, warm_wall, windows)
+
+
+def measure_ab(name: str, overrides, ab: list, threads: int, frames: int, repeats: int,
+               warmup: str) -> tuple[dict, dict, list]:
+    """The scene as given (A) and with the ``ab`` overrides too (B), side by side in one
+    process: both warmed up, then windows A, B, A, B, ... over the same simulated times.
+    Returns (A, B, the B / A ratio of seconds per frame per window pair)."""
+    sa, ka, wa, wwa = prepare(name, overrides, threads, warmup)
+    sb, kb, wb, wwb = prepare(name, list(overrides) + list(ab), threads, warmup)
+    win_a, win_b = [], []
+    for _ in range(repeats):
+        win_a.append(time_window(sa, ka, frames))
+        win_b.append(time_window(sb, kb, frames))
+        ka += frames
+        kb += frames
+    ratios = [b["s_per_frame"] / a["s_per_frame"] for a, b in zip(win_a, win_b)]
+    return (summarize(name, sa, overrides, frames, wa, wwa, win_a),
+            summarize(name, sb, list(overrides) + list(ab), frames, wb, wwb, win_b), ratios)
 
 
 def render(res: dict) -> str:
@@ -129,6 +171,18 @@ def render(res: dict) -> str:
         L += ["", f"Windows (s per frame): {', '.join(f'{x:.3g}' for x in spread)}"]
     if res.get("overrides"):
         L += ["", f"Overrides: {res['overrides']} (not the shipped accuracy)."]
+    if res.get("ab"):
+        L += ["", f"## Side by side: as above (A) and with {res['ab']} (B)", "",
+              "Both simulations in this process, warmed up alike, then timed in alternate "
+              "windows over the same simulated times (A, B, A, B, ...).", ""]
+        rows = []
+        for name, r in res["ab_scenes"].items():
+            a, b = res["scenes"][name]["median"], r["median"]
+            rows.append([name, a["s_per_frame"], b["s_per_frame"], a["steps_per_frame"],
+                         b["steps_per_frame"], C.median(r["ratios"]),
+                         ", ".join(f"{x:.3f}" for x in r["ratios"])])
+        L += C.md_table(["scene", "A s per frame", "B s per frame", "A steps per frame",
+                         "B steps per frame", "B / A (median)", "B / A per window pair"], rows)
     return "\n".join(L)
 
 
@@ -145,6 +199,9 @@ def main(argv=None) -> int:
                     help="scene override for every scene (changes the accuracy: reported)")
     ap.add_argument("--quick", action="store_true",
                     help="smoke run: d = 2 cm, 1-frame windows, 2 warm-up frames")
+    ap.add_argument("--ab", action="append", default=[], metavar="KEY=VALUE",
+                    help="also time each scene with this override too, side by side in this "
+                         "run (alternate windows), and report the ratio")
     ap.add_argument("--out", default=None, help="results folder (default benchmarks/results)")
     ap.add_argument("--name", default="paper_table", help="result file stem")
     args = ap.parse_args(argv)
@@ -154,11 +211,18 @@ def main(argv=None) -> int:
         if args.name == "paper_table":
             args.name = "paper_table_quick"
     info = C.machine_info(args.threads)
-    scenes = {}
+    scenes, ab_scenes = {}, {}
     for name in args.scenes:
         print(f"[paper_table] {name} ...", flush=True)
-        scenes[name] = measure_scene(name, args.set, args.threads, args.frames, args.repeats,
-                                     args.warmup)
+        if args.ab:
+            scenes[name], ab_scenes[name], ratios = measure_ab(
+                name, args.set, args.ab, args.threads, args.frames, args.repeats, args.warmup)
+            ab_scenes[name]["ratios"] = ratios
+            print(f"[paper_table] {name}: B / A = {C.median(ratios):.3f} per frame "
+                  f"({', '.join(f'{x:.3f}' for x in ratios)})", flush=True)
+        else:
+            scenes[name] = measure_scene(name, args.set, args.threads, args.frames,
+                                         args.repeats, args.warmup)
         m = scenes[name]["median"]
         print(f"[paper_table] {name}: {m['s_per_frame']:.3f} s/frame, "
               f"{m['steps_per_frame']:.0f} steps/frame, {m['us_per_particle_step']:.3f} "
@@ -166,6 +230,9 @@ def main(argv=None) -> int:
     res = {"study": "paper_table", "quick": args.quick, "threads": args.threads,
            "frames": args.frames, "repeats": args.repeats, "overrides": args.set,
            "scenes": scenes, "machine": C.finish_machine(info)}
+    if args.ab:
+        res["ab"] = args.ab
+        res["ab_scenes"] = ab_scenes
     md = render(res)
     out = C.write_results(args.name, res, md, args.out)
     print(md)

@@ -68,7 +68,10 @@ def relaxed_sphere(Rd: float, end: float = 0.4) -> np.ndarray:
     sim = Simulation(sc, assemble(sc))
     sim.refresh_fields()
     sim.advance_to(end)
-    return sim.state.x.copy()
+    s = sim.state
+    x = s.x.copy()  # in id order (storage is renumbered in cell order at frame starts)
+    x[s.n_boundary:] = s.x[s.n_boundary:][np.argsort(s.id[s.n_boundary:])]
+    return x
 
 
 def surface_q(sim) -> float:

@@ -202,7 +202,7 @@ def assemble(scene, file="") -> Assembly:
     state = ParticleState(0, capacity=len(walls) + n_moving + budget)
     state.append(kind=np.full(len(walls), Kind.BOUNDARY, np.int8), body=np.full(len(walls), -1),
                  phase=np.full(len(walls), -1), x=walls, volume=vb, mass=np.ones(len(walls)),
-                 rest_density=np.zeros(len(walls)))
+                 rest_density=np.zeros(len(walls)), id=np.full(len(walls), -1))
     state.n_boundary = len(walls)
     infos = []
     fluid_tops = []
@@ -218,7 +218,7 @@ def assemble(scene, file="") -> Assembly:
         k = Kind.FLUID if mat.kind == "fluid" else Kind.SOLID
         nu_max = max(nu_max, mat.kinematic_viscosity)
         state.append(kind=np.full(len(p), k, np.int8), body=np.full(len(p), b),
-                     phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
+                     id=state.next_ids(len(p)), phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
                      mass=np.full(len(p), m), rest_density=np.full(len(p), mat.density),
                      density=np.full(len(p), mat.density), volume=np.full(len(p), 1.0 / delta0),
                      viscosity=np.full(len(p), mat.density * mat.kinematic_viscosity))

@@ -7,13 +7,14 @@ equals "run to frame N, stop, resume, run to N+M" bit for bit:
 * every ParticleState field, its first ``n`` entries (walls included), and ``n``,
   ``n_boundary``: emitted particles and the volumes the density pass updates are there;
 * the clock: ``t``, ``steps``, the last ``dt`` and its limit, the frame index and time;
-* the time-step statistics (min, max, sum, limited_by) and the seconds per pass;
+* the time-step statistics (min, max, sum, limited_by), the seconds per pass and those of
+  the frame starts' renumbering;
 * each emitter's counters (``emitted_layers``, ``emitted``);
 * the per-frame health records and the PVD frame times (``run.json``, ``particles.pvd``);
 * the fingerprint of the scene it belongs to, and a SHA-256 of all of the above.
 
-Not saved, because every step rebuilds them before use: neighbour lists (the cell list
-sorts them by index, so their row capacity never changes a result), the elastic stress
+Not saved, because every step rebuilds them before use: neighbour lists (a frame start
+makes a fresh superset, so their order is the same in a resumed run), the elastic stress
 and surface-tension work arrays, the time-step work arrays. The rest configuration of the
 solids and the held particles' rest positions come from the assembly of the t = 0 state.
 
@@ -39,7 +40,7 @@ from .io.files import atomic_write
 from .state import FIELDS
 
 NAME = "checkpoint.npz"
-FORMAT = 1
+FORMAT = 2  # 2: the particle field ``id`` (storage is renumbered in cell order)
 
 
 class CheckpointError(Exception):
@@ -85,8 +86,8 @@ def write(path, sim, frame: int, frames: list, pvd_times: list, fp: str,
         "v_max_hex": float(sim.v_max).hex(), "clamp_count": sim.clamp_count,
         "dt_min_hex": float(st["min"]).hex(), "dt_max_hex": float(st["max"]).hex(),
         "dt_sum_hex": float(st["sum"]).hex(), "limits": st["limits"],
-        "timers": sim.timers, "frames": frames, "pvd_times": [[k, float(t).hex()]
-                                                                for k, t in pvd_times],
+        "timers": sim.timers, "cell_order_seconds": sim.cell_order_seconds,
+        "frames": frames, "pvd_times": [[k, float(t).hex()] for k, t in pvd_times],
         "wall_seconds": wall_seconds, "resumes": resumes,
         "emitters": [[e.emitted_layers, e.emitted] for e in sim.asm.emitters],
     }
@@ -118,6 +119,15 @@ def read(path) -> dict:
         raise CheckpointError(f"{path}: unreadable checkpoint (truncated or corrupt: "
                               f"{type(exc).__name__}: {exc}); run without --resume and "
                               f"with --overwrite to start over") from None
+    if "meta" in arrays:  # an older format lacks fields: say so, not "not a checkpoint"
+        try:
+            fmt = json.loads(arrays["meta"].tobytes().decode()).get("format")
+        except (ValueError, AttributeError):
+            fmt = FORMAT  # corrupt: the digest check below says so
+        if fmt != FORMAT:
+            raise CheckpointError(f"{path}: checkpoint format {fmt!r} is not this version's "
+                                  f"({FORMAT}); run without --resume and with --overwrite to "
+                                  f"start over")
     expected = [f"state_{k}" for k in FIELDS] + ["counts", "meta", "digest"]
     missing = [k for k in expected if k not in arrays]
     if missing:
@@ -189,6 +199,7 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
                     "max": float.fromhex(meta["dt_max_hex"]),
                     "sum": float.fromhex(meta["dt_sum_hex"]),
                     "limits": dict(meta["limits"])}
+    sim.cell_order_seconds = float(meta["cell_order_seconds"])
     for name, sec in meta["timers"].items():
         if name in sim.timers:
             sim.timers[name] = float(sec)

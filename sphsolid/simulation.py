@@ -28,6 +28,7 @@ from . import checkpoint
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
 from .neighbors import CellList
+from .state import Kind
 from .step import Unstable, build_passes
 
 
@@ -59,6 +60,7 @@ class Simulation:
         self.escape = scene.container.layers * asm.d
         self.passes = build_passes(scene, asm)
         self.timers = {p.name: 0.0 for p in self.passes}
+        self.cell_order_seconds = 0.0  # not a pass: once per frame, in advance_to
         self.start = self.index = None
         self.v2 = self.a2 = np.empty(0)
         self.health = np.zeros(0, dtype=np.int8)
@@ -104,9 +106,34 @@ class Simulation:
         # the lists' order (round-off in the sums) is then the same whether or not the run
         # was stopped and resumed (neighbors/cell_list.py)
         self.cells.invalidate()
+        if self.scene.simulation.cell_order:
+            t0 = time.perf_counter()
+            self.cell_order()
+            self.cell_order_seconds += time.perf_counter() - t0
         self.t_next_frame = t_end
         while self.t < t_end:
             self.step()
+
+    def cell_order(self) -> None:
+        """Renumber the fluid particles by the cell they are in, among the fluid slots.
+
+        Emitted water is stored in the order it left the nozzle, and splashing water mixes,
+        so after a while a particle's neighbours sit anywhere in memory and every pair loop
+        waits on the cache: renumbered, duck_stream's step at t = 2.5 s took 6.2 instead of
+        7.8 ms (benchmarks/README.md). Solids keep their slots (their rest configuration
+        and held particles are indices) and walls never move. The permutation is a function
+        of the positions alone (a stable sort by cell), made where the run could be resumed,
+        so it is the same for any thread count and in a resumed run; sums over neighbours
+        change order, so results change at round-off level only."""
+        s = self.state
+        nb = s.n_boundary
+        slots = nb + np.flatnonzero(s.kind[nb:] == Kind.FLUID)
+        if len(slots) < 2:
+            return
+        perm = np.argsort(self.cells.cell_keys(s.x[slots]), kind="stable")
+        if np.all(perm[1:] > perm[:-1]):
+            return  # already in cell order
+        s.permute(slots, slots[perm])
 
     # -- health -------------------------------------------------------------------------
     def frame_health(self) -> dict:
@@ -206,6 +233,7 @@ class Run:
                           "bodies": {b.name: b.count for b in sim.asm.bodies}},
             "passes": sim.pass_names,
             "seconds_per_pass": {k: round(v, 6) for k, v in sim.timers.items()},
+            "seconds_cell_order": round(sim.cell_order_seconds, 6),
             "steps": sim.steps,
             "simulated_time": sim.t,
             "wall_seconds": self.wall_before + wall,
@@ -256,8 +284,10 @@ class Run:
             self.status = "unstable"
             ids = exc.ids[:1000]
             dump = self.out / "failure_dump.vtu"
+            # the ids the frames list (storage indices change with the cell order)
+            pids = sim.state.id[sim.state.n_boundary + ids]
             self.failure = {"time": sim.t, "step": sim.steps + 1, "quantity": exc.quantity,
-                            "message": str(exc), "particle_ids": ids.tolist(),
+                            "message": str(exc), "particle_ids": pids.tolist(),
                             "dump": dump.name}
             if len(ids):
                 write_dump(dump, sim.state, ids, str(exc))

@@ -15,10 +15,14 @@ Attributes per particle, SI units:
 ``density``     kg/m^3     rho_i
 ``pressure``    Pa         P_i
 ``viscosity``   Pa s       dynamic viscosity mu_i of its material
+``id``          1          stable id of a moving particle: how many moving particles
+                           existed before it was made (walls: -1); frames list it
 ==============  =========  ====================================================
 
 Walls (kind boundary) are stored first, ``[0, n_boundary)``, and never move; the moving
-particles follow, so particles added later (emitters) are appended at the end. Storage
+particles follow, so particles added later (emitters) are appended at the end. The
+simulation renumbers the fluid particles in cell order at every frame start
+(:meth:`ParticleState.permute`), so a storage index is not an identity: ``id`` is. Storage
 has a capacity that grows geometrically; the public attributes are views of the first
 ``n`` entries, so compiled passes see the same array types and never recompile.
 """
@@ -51,6 +55,7 @@ FIELDS = {
     "density": (FLOAT, ()),
     "pressure": (FLOAT, ()),
     "viscosity": (FLOAT, ()),
+    "id": (np.int32, ()),
 }
 
 
@@ -101,6 +106,19 @@ class ParticleState:
                 raise KeyError(f"unknown particle field {k!r}")
             getattr(self, k)[start:] = val
         return slice(start, start + m)
+
+    def permute(self, slots: np.ndarray, source: np.ndarray) -> None:
+        """Move the particle at ``source[k]`` into slot ``slots[k]``, every field, where
+        ``source`` is a permutation of ``slots``."""
+        for k in FIELDS:
+            a = getattr(self, k)
+            a[slots] = a[source]
+
+    def next_ids(self, m: int) -> np.ndarray:
+        """Ids for ``m`` new moving particles (none is ever removed, so the moving ids are
+        always 0 .. n_moving - 1)."""
+        first = self.n - self.n_boundary
+        return np.arange(first, first + m, dtype=np.int32)
 
     @property
     def moving(self) -> slice:

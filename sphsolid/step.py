@@ -233,7 +233,7 @@ class Emit(Pass):
                 m = len(e.disc)
                 v = e.direction * e.spec.speed
                 s.append(kind=np.full(m, Kind.FLUID, np.int8), body=np.full(m, e.body_id),
-                         phase=np.full(m, e.phase), x=e.disc + v * age,
+                         id=s.next_ids(m), phase=np.full(m, e.phase), x=e.disc + v * age,
                          v=np.tile(v, (m, 1)), mass=np.full(m, e.mass),
                          rest_density=np.full(m, e.rest_density),
                          density=np.full(m, e.rest_density),

@@ -64,7 +64,9 @@ class Poison(Pass):
     def run(self, sim):
         if sim.steps + 1 == POISON_STEP:
             self.at_t = sim.t
-            self.how(sim, sim.state.n_boundary + VICTIM)
+            # the particle with id VICTIM: storage slots are renumbered in cell order
+            s = sim.state
+            self.how(sim, s.n_boundary + int(np.flatnonzero(s.id[s.n_boundary:] == VICTIM)[0]))
 
 
 def nan_velocity(sim, i):

@@ -67,13 +67,19 @@ def _interface_run(model: str):
         "container.upper=[0.2, 0.08, 0.32]", "bodies[0].upper=[0.2, 0.08, 0.15]",
         "bodies[1].upper=[0.2, 0.08, 0.3]"])
     s = sim.state
-    light = s.moving.start + np.nonzero(s.body[s.moving] == 1)[0]
+    nb = s.n_boundary
+    light = nb + np.nonzero(s.body[nb:] == 1)[0]
     z0 = s.x[light, 2].min()
-    bottom = light[np.abs(s.x[light, 2] - z0) < 1e-9]  # the light fluid's lowest layer
-    z_bottom0 = s.x[bottom, 2].mean()
+    # the light fluid's lowest layer, by id: storage is renumbered at every frame start
+    bottom_ids = s.id[light[np.abs(s.x[light, 2] - z0) < 1e-9]]
+    z_bottom0 = s.x[light, 2][np.abs(s.x[light, 2] - z0) < 1e-9].mean()
     vmax, vrms, shift = 0.0, 0.0, 0.0
     for k in range(1, 21):
         sim.advance_to(0.05 * k)
+        light = nb + np.nonzero(s.body[nb:] == 1)[0]
+        slot = np.empty(s.n - nb, dtype=np.int64)
+        slot[s.id[nb:]] = np.arange(nb, s.n)
+        bottom = slot[bottom_ids]
         speed = np.linalg.norm(s.v[light], axis=1)
         vmax = max(vmax, float(speed.max()))
         vrms = max(vrms, float(np.sqrt(np.mean(speed ** 2))))

@@ -57,7 +57,9 @@ def run_static_drop(model: str, Rd: float = 10.0, end: float = END):
         speed = np.linalg.norm(s.v, axis=1)
         rec.append((t, float(s.pressure[r < R / 2].mean()), float(speed.max()),
                     int(np.sum(r > 1.5 * R))))
-    return np.array(rec), s.x.copy()
+    x = s.x.copy()  # in id order (storage is renumbered in cell order at frame starts)
+    x[s.n_boundary:] = s.x[s.n_boundary:][np.argsort(s.id[s.n_boundary:])]
+    return np.array(rec), x
 
 
 _RELAXED = {}

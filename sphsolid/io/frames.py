@@ -3,7 +3,8 @@ float32) and ``OUT/particles.pvd`` listing every frame with its simulated time [
 
 Point data per moving particle: ``velocity`` [m/s], ``density`` [kg/m^3], ``pressure`` [Pa],
 ``kind`` (0 fluid, 1 solid), ``body`` (index into the scene's bodies), ``id`` (stable
-particle id). The walls are written once to ``OUT/walls.vtu``.
+particle id). Rows are in id order, so row k of every frame is the same particle, whatever
+order the simulation stores them in. The walls are written once to ``OUT/walls.vtu``.
 """
 from __future__ import annotations
 
@@ -23,6 +24,7 @@ def _write_vtu(path, points, point_data) -> None:
 
 
 def frame_fields(state) -> dict:
+    """Point data of the moving particles, in storage order."""
     s = state.moving
     return {
         "velocity": state.v[s].astype(np.float32),
@@ -30,8 +32,17 @@ def frame_fields(state) -> dict:
         "pressure": state.pressure[s].astype(np.float32),
         "kind": state.kind[s].astype(np.int32),
         "body": state.body[s].astype(np.int32),
-        "id": np.arange(state.n - state.n_boundary, dtype=np.int32),
+        "id": state.id[s].astype(np.int32),
     }
+
+
+def by_id(state):
+    """Storage positions of the moving particles in id order, or None when they are in it
+    already (the simulation renumbers fluid particles in cell order: ``state.py``)."""
+    ids = state.id[state.moving]
+    if np.all(ids == np.arange(len(ids))):
+        return None
+    return np.argsort(ids, kind="stable")
 
 
 class FrameWriter:
@@ -55,7 +66,12 @@ class FrameWriter:
         path = self.frame_path(k)
         fields = frame_fields(state)
         fields.update(extra or {})
-        _write_vtu(path, state.x[state.moving], fields)
+        points = state.x[state.moving]
+        order = by_id(state)
+        if order is not None:  # row k of every frame is particle id k
+            points = points[order]
+            fields = {name: a[order] for name, a in fields.items()}
+        _write_vtu(path, points, fields)
         self.times.append((k, t))
         self._write_pvd()
         return path
@@ -70,7 +86,8 @@ class FrameWriter:
 
 
 def write_dump(path, state, ids, reason: str) -> None:
-    """The particles named in a failure, with every field, for post-mortem in ParaView."""
+    """The particles named in a failure (``ids``: their storage positions among the moving
+    particles, an Unstable's), with every field, for post-mortem in ParaView."""
     ids = np.asarray(ids, dtype=np.int64)
     idx = state.n_boundary + ids
     fields = {k: v[ids] for k, v in frame_fields(state).items()}

@@ -248,6 +248,12 @@ class CellList:
         hi = x.max(axis=0) + H
         return cls(lo, hi, H)
 
+    def cell_keys(self, x: np.ndarray) -> np.ndarray:
+        """The linear cell index of every point of ``x`` (z, then y, then x)."""
+        keys = np.empty(x.shape[0], dtype=np.int64)
+        _assign_cells(x, self.lo, self.inv_cell, self.dims, keys)
+        return keys
+
     def invalidate(self) -> None:
         """Make the next :meth:`build` search the cells (a frame start: see the module doc)."""
         self._first_build = -1

@@ -76,6 +76,9 @@ class Simulation:
         0.2, doc="Verlet skin of the neighbour search in units of H: the cell search runs "
         "again only once a particle has moved skin H / 2; the lists, and so the results, are "
         "the same for any value (0: search every step)", lo=0.0, hi=2.0)
+    cell_order: bool = param(
+        True, doc="renumber the fluid particles in cell order at every frame start, so that "
+        "neighbours sit close in memory (a speed-up only: frames list particles by id)")
     time_step: TimeStep = section(TimeStep, "time-step rule")
 
 
