@@ -53,7 +53,8 @@ class Simulation:
         self.h = asm.h
         self.rule = scene.simulation.time_step
         self.cells = CellList(asm.grid_lo, asm.grid_hi, asm.H,
-                              skin=scene.simulation.neighbor_skin * asm.H)
+                              skin=scene.simulation.neighbor_skin * asm.H,
+                              patch_fraction=scene.simulation.neighbor_patch)
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled

@@ -307,13 +307,13 @@ def test_thread_count_independent(restore_threads):
 
 @pytest.mark.parametrize("skin", [0.1 * H, 0.25 * H, 1.0 * H])
 def test_verlet_skin_gives_the_exact_lists_along_a_trajectory(skin):
-    """With a skin the lists still equal the oracle's at every step of a random walk
-    (steps of 0.02 H, some particles jumping 0.6 skin at once), the cell search runs only
-    when some particle has moved skin / 2 since the last one, and a change of n or of
+    """With a skin (and no patching) the lists still equal the oracle's at every step of a
+    random walk (steps of 0.02 H, some particles jumping 0.6 skin at once), the cell search
+    runs only when some particle has moved skin / 2 since the last one, and a change of n or of
     ``first`` (an emitter, a resumed run) forces a search."""
     rng = np.random.default_rng(21)
     x = np.concatenate([uniform_points(1500, 22), clustered_points(23)])
-    cl = CellList(LO, HI, H, skin=skin)
+    cl = CellList(LO, HI, H, skin=skin, patch_fraction=0.0)  # no patches: see below
     x0 = x.copy()
     searches = []
     for step in range(40):
@@ -339,6 +339,60 @@ def test_verlet_skin_gives_the_exact_lists_along_a_trajectory(skin):
     assert_same(x[:-10], H, first=50, cl=cl)    # another first
     assert cl.searches == n + 2
 
+
+
+@pytest.mark.parametrize("skin", [0.1 * H, 0.25 * H])
+def test_fast_particles_are_patched_with_the_exact_lists(skin):
+    """A slow drift (0.004 H per axis per step) while a few particles, queries and
+    non-queries, jump 0.6 skin: the lists equal the oracle's at every step; a build patches
+    (no cell search) while at most patch_fraction of the particles have moved skin / 2 since
+    the superset, and searches once more have."""
+    rng = np.random.default_rng(31)
+    x = np.concatenate([uniform_points(1500, 32), clustered_points(33)])
+    first = 100
+    m = len(x) - first
+    cl = CellList(LO, HI, H, skin=skin, patch_fraction=0.02)
+    assert_same(x, H, first=first, cl=cl)
+    x0 = x.copy()
+    patched = searched = 0
+    for step in range(60):
+        x = x + rng.normal(scale=0.004 * H, size=x.shape)
+        jump = rng.integers(0, len(x), 4)
+        jump[0] = rng.integers(0, first)  # a non-query particle moves fast too
+        x[jump] += rng.normal(size=(4, 3)) * 0.6 * skin
+        x = np.clip(x, LO, HI - 1e-12)
+        fast = int(np.sum(np.sum((x - x0) ** 2, axis=1) > (0.5 * skin) ** 2))
+        s0, p0 = cl.searches, cl.patches
+        assert_same(x, H, first=first, cl=cl)
+        if fast > 0.02 * m:
+            assert cl.searches == s0 + 1 and cl.patches == p0
+            x0 = x.copy()
+            searched += 1
+        elif fast:
+            assert cl.searches == s0 and cl.patches == p0 + 1
+            patched += 1
+        else:
+            assert cl.searches == s0 and cl.patches == p0
+    assert patched >= 10 and searched >= 2  # both paths ran, many times
+
+
+def test_patched_lists_are_the_same_for_1_and_2_threads(restore_threads):
+    """The patch's own order (fast neighbours appended in index order, a serial transpose)
+    does not depend on the thread count either."""
+    rng = np.random.default_rng(41)
+    x = np.concatenate([uniform_points(1500, 42), clustered_points(43)])
+    moved = x.copy()
+    moved[rng.integers(0, len(x), 20)] += 0.3 * H
+    moved = np.clip(moved, LO, HI - 1e-12)
+    out = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        cl = CellList(LO, HI, H, skin=0.25 * H)
+        cl.build(x, 50)
+        out.append(copy_csr(cl.build(moved, 50)))
+        assert cl.patches == 1 and cl.searches == 1
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
 
 
 def test_invalidated_superset_gives_the_lists_of_a_fresh_grid():

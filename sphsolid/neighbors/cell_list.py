@@ -16,16 +16,25 @@ measured 15% cheaper on duck_sink's 22,884 particles (``benchmarks/README.md``).
 
 With a skin ``delta > 0`` (Verlet 1967's neighbour list, as in molecular dynamics) steps
 1-4 gather every pair closer than ``H + delta`` and remember the positions; later builds only
-filter that superset down to the pairs closer than ``H`` (a linear, cache-friendly pass)
-until some particle has moved ``delta / 2`` since, or until :meth:`CellList.invalidate`,
-when the superset is rebuilt. A pair closer than H now was closer than ``H + 2 (delta / 2)``
-then, so the filtered lists hold exactly the pairs a fresh build gives.
+filter that superset down to the pairs closer than ``H`` (a linear, cache-friendly pass).
+A pair of particles that have each moved at most ``delta / 2`` since, and are closer than H
+now, was closer than ``H + delta`` then: it is in the superset. The few *fast* particles
+that have moved further (a splash) are patched instead of searching every cell again:
+each gets a fresh row (its slow neighbours from the superset's cell sort, where each slow
+particle still lies within ``delta / 2`` of where it was sorted, and the fast ones by direct
+test); the slow rows, filtered as usual, keep the fast neighbours the superset holds and
+get the others appended (the transpose of the fresh rows, less the superset's pairs, found
+by the search's own test on the positions it was made from). Only when more than ``patch_fraction`` of the moving
+particles are fast (default 1/32), at a change of n, or after :meth:`CellList.invalidate`,
+is the superset rebuilt. Either way the lists hold exactly the pairs a fresh build gives.
 
 Order: a query's neighbours come in the order of the last superset search's stencil scan
-(the filter keeps it). That order is a function of the positions at that search only, so
-the lists are identical for any thread count (every query writes only its own slice) and
-for a run resumed from a checkpoint, because the simulation invalidates the superset at
-the start of every frame and a resumed run starts at a frame. They are not sorted by index:
+(the filter keeps it), a patched slow row's fast neighbours after them in index order, a
+fast row's in its own scan order. That order is a function of the positions since that
+search only, so the lists are identical for any thread count (every query writes only its
+own slice; the transpose is serial) and for a run resumed from a checkpoint, because the
+simulation invalidates the superset at the start of every frame and a resumed run starts at
+a frame. They are not sorted by index:
 sorting them cost as much as the scan itself (41 of 84 ms per search on duck_sink, an
 insertion sort of rows made of 27 to 125 sorted runs). The sums over neighbours therefore
 depend on ``delta`` (and on when the superset was made) at round-off level only.
@@ -165,22 +174,131 @@ def _compact_from(rows, sstart, start, index):
             index[a + k] = rows[b + k]
 
 
+@njit(cache=True)
+def _fast_particles(x, x0, half2, fast, flist):
+    """Particles (queries or not) that moved more than ``sqrt(half2)`` since ``x0``:
+    ``fast[i] = 1`` and listed in ``flist`` in index order. Returns their count, or -1 at a
+    non-finite position (the caller then searches afresh and the health check reports it)."""
+    nf = 0
+    for i in range(x.shape[0]):
+        ex = x[i, 0] - x0[i, 0]
+        ey = x[i, 1] - x0[i, 1]
+        ez = x[i, 2] - x0[i, 2]
+        d = ex * ex + ey * ey + ez * ez
+        if d != d:
+            return -1
+        if d > half2:
+            fast[i] = 1
+            flist[nf] = i
+            nf += 1
+        else:
+            fast[i] = 0
+    return nf
+
+
 @njit(cache=True, parallel=True)
-def _max_displacement2(x, x0):
-    n = x.shape[0]
-    nt = 64
-    part = np.zeros(nt)
-    for t in prange(nt):
-        m = 0.0
-        for i in range(t, n, nt):
-            ex = x[i, 0] - x0[i, 0]
-            ey = x[i, 1] - x0[i, 1]
-            ez = x[i, 2] - x0[i, 2]
-            d = ex * ex + ey * ey + ez * ez
-            if d > m or d != d:
-                m = d if d == d else math.inf
-        part[t] = m
-    return part.max()
+def _fresh_rows(x, flist, nf, fast, H2, lo, inv_cell, dims, reach, cell_start, order, cap,
+                rows, counts):
+    """The neighbours now of each fast particle ``flist[t]``: the slow ones from the
+    superset's cell sort (a slow particle is within skin / 2 of where it was sorted, so
+    one closer than H now was closer than H + skin / 2 < R then: in the stencil), then the
+    fast ones, in index order, by direct test. Row t goes to rows[t*cap:], in that order."""
+    for t in prange(nf):
+        f = flist[t]
+        cx, cy, cz = _cell_of(x[f], lo, inv_cell, dims)
+        xf = x[f, 0]
+        yf = x[f, 1]
+        zf = x[f, 2]
+        k0 = t * cap
+        c = 0
+        x0 = max(cx - reach, 0)
+        x1 = min(cx + reach, dims[0] - 1)
+        for z in range(max(cz - reach, 0), min(cz + reach, dims[2] - 1) + 1):
+            for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
+                row = (z * dims[1] + y) * dims[0]
+                for k in range(cell_start[row + x0], cell_start[row + x1 + 1]):
+                    j = order[k]
+                    ex = xf - x[j, 0]
+                    ey = yf - x[j, 1]
+                    ez = zf - x[j, 2]
+                    if fast[j] == 0 and ex * ex + ey * ey + ez * ez < H2:
+                        if c < cap:
+                            rows[k0 + c] = j
+                        c += 1
+        for u in range(nf):
+            g = flist[u]
+            ex = xf - x[g, 0]
+            ey = yf - x[g, 1]
+            ez = zf - x[g, 2]
+            if ex * ex + ey * ey + ez * ez < H2:
+                if c < cap:
+                    rows[k0 + c] = g
+                c += 1
+        counts[t] = c
+
+
+@njit(cache=True)
+def _in_superset(xb, i, j, R2):
+    """Whether query i's superset row holds j: the search's own test, on the positions it
+    was made from, in its operand order (so the same rounding)."""
+    ex = xb[i, 0] - xb[j, 0]
+    ey = xb[i, 1] - xb[j, 1]
+    ez = xb[i, 2] - xb[j, 2]
+    return ex * ex + ey * ey + ez * ez < R2
+
+
+@njit(cache=True)
+def _fast_extras(first, flist, nf, fast, rows, cap, fcounts, xb, R2, estart, extra):
+    """The fast neighbours that slow query q's filtered row lacks: ``extra[estart[q]:
+    estart[q + 1]]``, in index order. A fast particle closer than H now is in the filtered
+    row if the superset held the pair, so only the others are added: the transpose of the
+    fresh rows (a pair's distance is the same either way), less the superset's pairs.
+    Serial, so the order is fixed."""
+    estart[:] = 0
+    for t in range(nf):
+        f = flist[t]
+        for c in range(fcounts[t]):
+            j = rows[t * cap + c]
+            if j >= first and fast[j] == 0 and not _in_superset(xb, j, f, R2):
+                estart[j - first + 1] += 1
+    for q in range(estart.shape[0] - 1):
+        estart[q + 1] += estart[q]
+    fill = estart[:-1].copy()
+    for t in range(nf):
+        f = flist[t]
+        for c in range(fcounts[t]):
+            j = rows[t * cap + c]
+            if j >= first and fast[j] == 0 and not _in_superset(xb, j, f, R2):
+                extra[fill[j - first]] = f
+                fill[j - first] += 1
+
+
+@njit(cache=True, parallel=True)
+def _patched_counts(first, flist, nf, counts, fcounts, estart, total):
+    """Row lengths after the patch: fresh rows for fast queries, slow rows plus extras."""
+    for q in prange(counts.shape[0]):
+        total[q] = counts[q] + estart[q + 1] - estart[q]
+    for t in prange(nf):
+        if flist[t] >= first:  # a fast non-query particle has no row of its own
+            total[flist[t] - first] = fcounts[t]
+
+
+@njit(cache=True, parallel=True)
+def _compact_patched(frows, sstart, counts, estart, extra, fpos, rows, cap, start, index):
+    for q in prange(start.shape[0] - 1):
+        a = start[q]
+        t = fpos[q]
+        if t >= 0:
+            for k in range(start[q + 1] - a):
+                index[a + k] = rows[t * cap + k]
+        else:
+            b = sstart[q]
+            nq = counts[q]
+            for k in range(nq):
+                index[a + k] = frows[b + k]
+            e = estart[q]
+            for k in range(estart[q + 1] - e):
+                index[a + nq + k] = extra[e + k]
 
 
 @njit(cache=True, parallel=True)
@@ -194,9 +312,12 @@ def _compact(rows, cap, order, start, index):
 
 class CellList:
     """A reusable cell grid over the box ``[lo, hi]`` for support radius ``H`` [m], with an
-    optional Verlet ``skin`` [m] (0: every build searches the cells)."""
+    optional Verlet ``skin`` [m] (0: every build searches the cells); ``patch_fraction``:
+    the share of moving particles past skin / 2 up to which builds patch the superset's
+    lists instead of searching again (0: search as soon as one is)."""
 
-    def __init__(self, lo, hi, H: float, skin: float = 0.0, reach: int = 2):
+    def __init__(self, lo, hi, H: float, skin: float = 0.0, reach: int = 2,
+                 patch_fraction: float = 1.0 / 32.0):
         lo = np.asarray(lo, dtype=np.float64)
         hi = np.asarray(hi, dtype=np.float64)
         if not np.all(hi > lo):
@@ -239,7 +360,13 @@ class CellList:
         self._sstart = np.zeros(1, dtype=np.int64)
         self._sindex = np.empty(0, dtype=np.int32)
         self._frows = np.empty(0, dtype=np.int32)
+        # the particles that moved more than skin / 2 since the superset (``_patch``)
+        self._fast = np.zeros(0, dtype=np.int8)
+        self._flist = np.empty(0, dtype=np.int64)
+        self._prows = np.empty(0, dtype=np.int32)
+        self.patch_fraction = float(patch_fraction)
         self.searches = 0  # superset (cell) searches made, for the benchmarks
+        self.patches = 0   # builds that patched the superset's lists for fast particles
 
     @classmethod
     def around(cls, x: np.ndarray, H: float) -> "CellList":
@@ -265,14 +392,23 @@ class CellList:
         n = x.shape[0]
         m = n - first
         half = 0.5 * self.skin
-        if (self._first_build != first or self._x_build.shape[0] != n
-                or not _max_displacement2(x, self._x_build) <= half * half):
+        nf = 0
+        fresh = self._first_build != first or self._x_build.shape[0] != n
+        if not fresh:
+            if self._fast.shape[0] != n:
+                self._fast = np.zeros(n, dtype=np.int8)
+                self._flist = np.empty(n, dtype=np.int64)
+            nf = _fast_particles(x, self._x_build, half * half, self._fast, self._flist)
+            fresh = nf < 0 or nf > self.patch_fraction * m
+        if fresh:
+            nf = 0
             sstart, sindex = self._search(x, first, self.R)
             self._sstart = sstart.copy()
             if self._sindex.shape[0] < sindex.shape[0]:
                 self._sindex = np.empty(int(sindex.shape[0] * 1.25) + 16, dtype=np.int32)
             self._sindex[:sindex.shape[0]] = sindex
             self._x_build = x.copy()
+            self._R2_build = self.R * self.R  # as _search squares it
             self._first_build = first
         total_s = int(self._sstart[-1])
         if self._frows.shape[0] < total_s:
@@ -280,12 +416,52 @@ class CellList:
         if self._counts.shape[0] != m:
             self._counts = np.empty(m, dtype=np.int64)
             self.start = np.zeros(m + 1, dtype=np.int64)
-        _filter(x, first, self.H * self.H, self._sstart, self._sindex, self._counts, self._frows)
-        np.cumsum(self._counts, out=self.start[1:])
+        H2 = self.H * self.H
+        if nf == 0:
+            _filter(x, first, H2, self._sstart, self._sindex, self._counts, self._frows)
+            np.cumsum(self._counts, out=self.start[1:])
+            total = int(self.start[-1])
+            if self.index.shape[0] < total:
+                self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
+            _compact_from(self._frows, self._sstart, self.start, self.index)
+            return self.start, self.index[:total]
+        return self._patch(x, first, nf)
+
+    def _patch(self, x: np.ndarray, first: int, nf: int):
+        """Lists from the superset for the slow particles and fresh rows for the ``nf`` fast
+        ones (moved more than skin / 2 since the superset; see the module doc)."""
+        self.patches += 1
+        m = x.shape[0] - first
+        H2 = self.H * self.H
+        fast, flist = self._fast, self._flist
+        # every row filtered as usual: a slow row keeps its fast neighbours that the
+        # superset holds; the fast rows are replaced below
+        _filter(x, first, H2, self._sstart, self._sindex, self._counts, self._frows)
+        fcounts = np.empty(nf, dtype=np.int64)
+        while True:
+            if self._prows.shape[0] < nf * self.cap:
+                self._prows = np.empty(nf * self.cap, dtype=np.int32)
+            _fresh_rows(x, flist, nf, fast, H2, self.lo, self.inv_cell, self.dims, self.reach,
+                        self._cell_start, self._order, self.cap, self._prows, fcounts)
+            most = int(fcounts.max())
+            if most <= self.cap:
+                break
+            self.cap = int(most * 1.25) + 1
+        estart = np.empty(m + 1, dtype=np.int64)
+        extra = np.empty(int(fcounts.sum()), dtype=np.int32)
+        _fast_extras(first, flist, nf, fast, self._prows, self.cap, fcounts, self._x_build,
+                     self._R2_build, estart, extra)
+        rowlen = np.empty(m, dtype=np.int64)
+        _patched_counts(first, flist, nf, self._counts, fcounts, estart, rowlen)
+        np.cumsum(rowlen, out=self.start[1:])
         total = int(self.start[-1])
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-        _compact_from(self._frows, self._sstart, self.start, self.index)
+        fpos = np.full(m, -1, dtype=np.int64)
+        rows_of = np.flatnonzero(flist[:nf] >= first)
+        fpos[flist[rows_of] - first] = rows_of
+        _compact_patched(self._frows, self._sstart, self._counts, estart, extra, fpos,
+                         self._prows, self.cap, self.start, self.index)
         return self.start, self.index[:total]
 
     def _search(self, x: np.ndarray, first: int, radius: float):

@@ -76,6 +76,11 @@ class Simulation:
         0.2, doc="Verlet skin of the neighbour search in units of H: the cell search runs "
         "again only once a particle has moved skin H / 2; the lists, and so the results, are "
         "the same for any value (0: search every step)", lo=0.0, hi=2.0)
+    neighbor_patch: float = param(
+        0.03125, doc="while at most this share of the moving particles has moved skin H / 2 "
+        "since the last cell search, their lists are patched instead of searching every cell "
+        "again; the lists, and so the results, are the same pairs for any value (0: search "
+        "at once)", lo=0.0, hi=1.0)
     cell_order: bool = param(
         True, doc="renumber the fluid particles in cell order at every frame start, so that "
         "neighbours sit close in memory (a speed-up only: frames list particles by id)")
