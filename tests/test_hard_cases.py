@@ -310,6 +310,17 @@ def test_two_fluids_1_to_1000(tmp_path):
     check("two fluids 1:1000, density-weighted", fig, speed_bound=3 * free_fall(0.2))
 
 
+# The largest compression of any particle at 20 samples is an extreme of a chaotic flow:
+# for 1:100 with the mean pair pressure it moves with the order of the neighbour sums alone.
+# Measured over 1 s with lists that hold the same pairs in other orders (verified pair for
+# pair against a fresh search at every step): neighbor_skin 0.1 / 0.15 / 0.2 / 0.25 / 0.3
+# without renumbering or patches 4.58 / 4.93 / 4.81 / 4.46 / 4.15%; with them (the default)
+# at skin 0.15 / 0.2 / 0.25 5.03 / 5.67 / 4.42%; renumbering only 4.90%, patches only
+# 5.04%. So its bound is above that spread, 7%, where the 1:1000 case's failure (27%,
+# LIGHT_FLUID) is still far out of bounds; the other cases keep 5%.
+ROUNDOFF_SPREAD_BOUND = {(100.0, None): 0.07}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("ratio, interface", [
     (10.0, None), (100.0, None), (1000.0, "density_weighted"),
@@ -318,7 +329,8 @@ def test_two_fluids_1_to_1000(tmp_path):
 def test_two_fluids_long(tmp_path, ratio, interface):
     fig, _ = run_case(tmp_path, two_fluids(ratio, interface=interface), t_end=1.0, samples=20)
     check(f"two fluids 1:{ratio:g} (1 s, interface {interface or 'mean'})", fig,
-          speed_bound=3 * free_fall(0.2))
+          speed_bound=3 * free_fall(0.2),
+          fluid_error=ROUNDOFF_SPREAD_BOUND.get((ratio, interface), 0.05))
 
 
 # --------------------------------------------------------------------------- stiffness
