@@ -43,6 +43,17 @@ def frame_times(end_time: float, fps: float) -> list[float]:
     return times
 
 
+def _compile_patch_kernels() -> None:
+    """Compile (or load from Numba's cache) the kernels of a patched neighbour build now,
+    during set-up, instead of at the first patch in the middle of the run's steps: a patch
+    on 64 points, one of which moved past skin / 2."""
+    cl = CellList(np.zeros(3), np.ones(3), 0.25, skin=0.05, patch_fraction=0.5)
+    x = np.random.default_rng(0).uniform(0.0, 1.0, size=(64, 3))
+    cl.build(x, 8)
+    x[9] += 0.04
+    cl.build(x, 8)
+
+
 class Simulation:
     def __init__(self, scene, asm):
         self.scene = scene
@@ -55,6 +66,8 @@ class Simulation:
         self.cells = CellList(asm.grid_lo, asm.grid_hi, asm.H,
                               skin=scene.simulation.neighbor_skin * asm.H,
                               patch_fraction=scene.simulation.neighbor_patch)
+        if self.cells.skin > 0.0 and self.cells.patch_fraction > 0.0:
+            _compile_patch_kernels()
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled

@@ -356,6 +356,7 @@ class CellList:
         self.cap = 64
         # skin bookkeeping: positions, count and first query of the last superset search
         self._x_build = np.empty((0, 3), dtype=np.float64)
+        self._R2_build = 0.0
         self._first_build = -1
         self._sstart = np.zeros(1, dtype=np.int64)
         self._sindex = np.empty(0, dtype=np.int32)
