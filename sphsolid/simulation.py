@@ -66,13 +66,14 @@ class Simulation:
         self.cells = CellList(asm.grid_lo, asm.grid_hi, asm.H,
                               skin=scene.simulation.neighbor_skin * asm.H,
                               patch_fraction=scene.simulation.neighbor_patch)
-        if self.cells.skin > 0.0 and self.cells.patch_fraction > 0.0:
-            _compile_patch_kernels()
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled
         self.escape = scene.container.layers * asm.d
         self.passes = build_passes(scene, asm)
+        if (self.cells.skin > 0.0 and self.cells.patch_fraction > 0.0
+                and "neighbors" in self.pass_names):
+            _compile_patch_kernels()
         self.timers = {p.name: 0.0 for p in self.passes}
         self.cell_order_seconds = 0.0  # not a pass: once per frame, in advance_to
         self.start = self.index = None
@@ -133,8 +134,9 @@ class Simulation:
 
         Emitted water is stored in the order it left the nozzle, and splashing water mixes,
         so after a while a particle's neighbours sit anywhere in memory and every pair loop
-        waits on the cache: renumbered, duck_stream's step at t = 2.5 s took 6.2 instead of
-        7.8 ms (benchmarks/README.md). Solids keep their slots (their rest configuration
+        waits on the cache: without the renumbering duck_stream takes 1.17x and duck_sink
+        1.08x as long per frame (``paper_table.py --ab``, benchmarks/README.md). Solids keep
+        their slots (their rest configuration
         and held particles are indices) and walls never move. The permutation is a function
         of the positions alone (a stable sort by cell), made where the run could be resumed,
         so it is the same for any thread count and in a resumed run; sums over neighbours
