@@ -134,13 +134,14 @@ class Simulation:
 
         Emitted water is stored in the order it left the nozzle, and splashing water mixes,
         so after a while a particle's neighbours sit anywhere in memory and every pair loop
-        waits on the cache: without the renumbering duck_stream takes 1.17x and duck_sink
-        1.08x as long per frame (``paper_table.py --ab``, benchmarks/README.md). Solids keep
-        their slots (their rest configuration
-        and held particles are indices) and walls never move. The permutation is a function
-        of the positions alone (a stable sort by cell), made where the run could be resumed,
-        so it is the same for any thread count and in a resumed run; sums over neighbours
-        change order, so results change at round-off level only."""
+        waits on the cache: without the renumbering a step took 1.06x as long on both duck
+        scenes (1 thread, CPU time, restored states; 2 threads, ``paper_table.py --ab``:
+        1.17x and 1.08x per frame; benchmarks/README.md). Solids keep their slots (their
+        rest configuration and held particles are indices) and walls never move. The
+        permutation is a function of the positions alone (a stable sort by cell), made
+        where the run could be resumed, so it is the same for any thread count and in a
+        resumed run; sums over neighbours change order, so results change at round-off
+        level only (tests/test_cell_order.py)."""
         s = self.state
         nb = s.n_boundary
         slots = nb + np.flatnonzero(s.kind[nb:] == Kind.FLUID)
