@@ -70,7 +70,7 @@ def relaxed_sphere(Rd: float, end: float = 0.4) -> np.ndarray:
     sim.advance_to(end)
     s = sim.state
     x = s.x.copy()  # in id order (storage is renumbered in cell order at frame starts)
-    x[s.n_boundary:] = s.x[s.n_boundary:][np.argsort(s.id[s.n_boundary:])]
+    x[s.n_boundary:] = s.x[s.moving][s.id_order()]
     return x
 
 

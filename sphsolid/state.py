@@ -114,6 +114,12 @@ class ParticleState:
             a = getattr(self, k)
             a[slots] = a[source]
 
+    def id_order(self) -> np.ndarray:
+        """Storage positions, among the moving particles, of ids 0, 1, 2, ...: ``a[moving]
+        [id_order()]`` lists a field by id, and ``n_boundary + id_order()[k]`` is the slot
+        of the particle with id k."""
+        return np.argsort(self.id[self.moving], kind="stable")
+
     def next_ids(self, m: int) -> np.ndarray:
         """Ids for ``m`` new moving particles (none is ever removed, so the moving ids are
         always 0 .. n_moving - 1)."""

@@ -99,10 +99,7 @@ def simulate(path, frames: int, seen=None):
 
 def by_id(sim, field):
     s = sim.state
-    nb = s.n_boundary
-    out = np.empty_like(getattr(s, field)[nb:])
-    out[s.id[nb:]] = getattr(s, field)[nb:]
-    return out
+    return getattr(s, field)[s.moving][s.id_order()]
 
 
 def test_fluid_is_renumbered_in_cell_order_and_solids_keep_their_slots(tmp_path):

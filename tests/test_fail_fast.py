@@ -66,7 +66,7 @@ class Poison(Pass):
             self.at_t = sim.t
             # the particle with id VICTIM: storage slots are renumbered in cell order
             s = sim.state
-            self.how(sim, s.n_boundary + int(np.flatnonzero(s.id[s.n_boundary:] == VICTIM)[0]))
+            self.how(sim, s.n_boundary + int(s.id_order()[VICTIM]))
 
 
 def nan_velocity(sim, i):

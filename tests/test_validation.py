@@ -77,9 +77,7 @@ def _interface_run(model: str):
     for k in range(1, 21):
         sim.advance_to(0.05 * k)
         light = nb + np.nonzero(s.body[nb:] == 1)[0]
-        slot = np.empty(s.n - nb, dtype=np.int64)
-        slot[s.id[nb:]] = np.arange(nb, s.n)
-        bottom = slot[bottom_ids]
+        bottom = nb + s.id_order()[bottom_ids]
         speed = np.linalg.norm(s.v[light], axis=1)
         vmax = max(vmax, float(speed.max()))
         vrms = max(vrms, float(np.sqrt(np.mean(speed ** 2))))

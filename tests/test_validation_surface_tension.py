@@ -58,7 +58,7 @@ def run_static_drop(model: str, Rd: float = 10.0, end: float = END):
         rec.append((t, float(s.pressure[r < R / 2].mean()), float(speed.max()),
                     int(np.sum(r > 1.5 * R))))
     x = s.x.copy()  # in id order (storage is renumbered in cell order at frame starts)
-    x[s.n_boundary:] = s.x[s.n_boundary:][np.argsort(s.id[s.n_boundary:])]
+    x[s.n_boundary:] = s.x[s.moving][s.id_order()]
     return np.array(rec), x
 
 

@@ -36,15 +36,6 @@ def frame_fields(state) -> dict:
     }
 
 
-def by_id(state):
-    """Storage positions of the moving particles in id order, or None when they are in it
-    already (the simulation renumbers fluid particles in cell order: ``state.py``)."""
-    ids = state.id[state.moving]
-    if np.all(ids == np.arange(len(ids))):
-        return None
-    return np.argsort(ids, kind="stable")
-
-
 class FrameWriter:
     def __init__(self, out_dir):
         self.out = Path(out_dir)
@@ -66,12 +57,9 @@ class FrameWriter:
         path = self.frame_path(k)
         fields = frame_fields(state)
         fields.update(extra or {})
-        points = state.x[state.moving]
-        order = by_id(state)
-        if order is not None:  # row k of every frame is particle id k
-            points = points[order]
-            fields = {name: a[order] for name, a in fields.items()}
-        _write_vtu(path, points, fields)
+        order = state.id_order()  # row k of every frame is particle id k
+        _write_vtu(path, state.x[state.moving][order],
+                   {name: a[order] for name, a in fields.items()})
         self.times.append((k, t))
         self._write_pvd()
         return path
