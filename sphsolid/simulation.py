@@ -15,6 +15,7 @@ statistics, seconds per pass and per-frame health:
 """
 from __future__ import annotations
 
+import functools
 import math
 import platform
 import re
@@ -43,10 +44,11 @@ def frame_times(end_time: float, fps: float) -> list[float]:
     return times
 
 
+@functools.cache
 def _compile_patch_kernels() -> None:
     """Compile (or load from Numba's cache) the kernels of a patched neighbour build now,
     during set-up, instead of at the first patch in the middle of the run's steps: a patch
-    on 64 points, one of which moved past skin / 2."""
+    on 64 points, one of which moved past skin / 2. Once per process."""
     cl = CellList(np.zeros(3), np.ones(3), 0.25, skin=0.05, patch_fraction=0.5)
     x = np.random.default_rng(0).uniform(0.0, 1.0, size=(64, 3))
     cl.build(x, 8)
