@@ -40,6 +40,25 @@ VISCOSITY = 3
 #: Laplacian role only: Brookshaw's Laplacian built from the gradient kernel.
 BROOKSHAW = 10
 
+#: Numba ``fastmath`` flags of the loops over neighbour lists (density, forces, colour).
+#: ``reassoc`` lets LLVM split a sum over one particle's neighbours into vector lanes
+#: (SIMD gathers of the neighbours' fields, then a tree reduction of the lanes), which a
+#: strict left-to-right sum forbids; ``contract`` allows fused multiply-adds; ``arcp``
+#: division by multiplication with a reciprocal; ``nsz`` ignores the sign of zero. These
+#: change sums at round-off level only (a lane-split sum is no less accurate than a
+#: sequential one). Left out on purpose: ``nnan`` and ``ninf`` (the health check relies
+#: on NaN and inf propagating through the forces) and ``afn`` (approximate sqrt). Each
+#: particle's sum is still made by one thread, in an order fixed by its own neighbour row
+#: (LLVM's vector loop depends on the trip count, not on the thread or on alignment), so
+#: results stay independent of the thread count (``tests/test_determinism.py``); they
+#: may differ in the last bits between CPUs of different vector widths. Measured on
+#: duck_stream (1 thread, CPU time): the pressure + viscosity pass 1.44x and the density
+#: pass 1.55x faster (``benchmarks/README.md``). A set, as Numba requires. Numba's cache
+#: keys each compiled loop on its own module's source: a change here must be followed by
+#: deleting the cached ``*.nbi``/``*.nbc`` files under ``sphsolid/`` (or touching the
+#: modules that import it), or the old loops keep running.
+PAIR_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+
 _PI = math.pi
 _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0
 

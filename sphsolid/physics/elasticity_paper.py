@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import grad_factor
+from ..kernels import PAIR_FASTMATH, grad_factor
 
 
 def lame(youngs_modulus: float, poisson_ratio: float):
@@ -111,24 +111,52 @@ class RestConfiguration:
                     self.Q[s] = M @ self.L[s]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def deformation_gradient(x, rows, V0, start, index, G, L, F):
-    """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s."""
+    """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s.
+
+    The nine sums are scalars, not a 3x3 scratch array per row (an allocation each), so
+    the pair loop vectorizes (``kernels.PAIR_FASTMATH``)."""
     for s in prange(rows.shape[0]):
         i = rows[s]
-        acc = np.zeros((3, 3))
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a10 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a20 = 0.0
+        a21 = 0.0
+        a22 = 0.0
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for k in range(start[s], start[s + 1]):
             t = index[k]
             j = rows[t]
             v = V0[t]
-            for a in range(3):
-                d = v * (x[j, a] - x[i, a])
-                for b in range(3):
-                    acc[a, b] += d * G[k, b]
-        for a in range(3):
-            for b in range(3):
-                F[s, a, b] = (acc[a, 0] * L[s, 0, b] + acc[a, 1] * L[s, 1, b]
-                              + acc[a, 2] * L[s, 2, b])
+            dx = v * (x[j, 0] - xi)
+            dy = v * (x[j, 1] - yi)
+            dz = v * (x[j, 2] - zi)
+            g0 = G[k, 0]
+            g1 = G[k, 1]
+            g2 = G[k, 2]
+            a00 += dx * g0
+            a01 += dx * g1
+            a02 += dx * g2
+            a10 += dy * g0
+            a11 += dy * g1
+            a12 += dy * g2
+            a20 += dz * g0
+            a21 += dz * g1
+            a22 += dz * g2
+        for b in range(3):
+            l0 = L[s, 0, b]
+            l1 = L[s, 1, b]
+            l2 = L[s, 2, b]
+            F[s, 0, b] = a00 * l0 + a01 * l1 + a02 * l2
+            F[s, 1, b] = a10 * l0 + a11 * l1 + a12 * l2
+            F[s, 2, b] = a20 * l0 + a21 * l1 + a22 * l2
 
 
 @njit(cache=True, inline="always")
@@ -194,7 +222,7 @@ def stvk_stress(F, Q, lam, mu, P, energy_density):
         energy_density[s] = mu[s] * ee + 0.5 * lam[s] * tr * tr
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def elastic_force(rows, V0, start, index, G, L, P, force):
     """f_s = sum_j V0_s V0_j (P_s L_s^T + P_j L_j^T) G_sj, added to the force of each row.
 
