@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .physics.artificial_viscosity_monaghan1992 import artificial_viscosity_force
+from .physics.body_force import reset_to_weight
 from .physics.density import DENSITY_MODELS, compute_density
 from .physics.integrator import integrate, speeds
 from .physics.pressure_av_fused import pressure_and_viscosity_force
@@ -121,8 +122,7 @@ class BodyForce(Pass):
 
     def run(self, sim):
         s = sim.state
-        nb = s.n_boundary
-        s.force[nb:] = s.mass[nb:, None] * self.gravity(sim.t)[None, :]
+        reset_to_weight(s.n_boundary, s.mass, self.gravity(sim.t), s.force)
 
     def dt_limits(self, sim, v_max, a_max):
         if a_max > 0.0:
