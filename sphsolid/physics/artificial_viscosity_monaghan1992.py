@@ -22,7 +22,7 @@ from ..kernels import PAIR_FASTMATH, grad_factor
 def viscosity_pair(rhoi, rho0i, j, nb, vx, r2, nu0, eps, mass, density, volume):
     """m_j Pi_ij for an approaching pair (vx = v_ij . x_ij < 0); nu0 = 2 alpha h c;
     ``rhoi``/``rho0i``: particle i's density and rest density. Selects on loads made for
-    every pair, not branches, so that the pair loops vectorize (``kernels.PAIR_FASTMATH``);
+    every pair, not branches, so that the pair loops can vectorize (``kernels.PAIR_FASTMATH``);
     a wall weighs rho0_i V_b and has rho0_i."""
     wall = j < nb
     mj = mass[j]
@@ -58,7 +58,7 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
         fx = 0.0
         fy = 0.0
         fz = 0.0
-        # particle i's fields as scalars: the vectorized loop then holds them in registers
+        # particle i's fields as scalars, read once
         xi = x[i, 0]
         yi = x[i, 1]
         zi = x[i, 2]

@@ -41,7 +41,7 @@ def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, ind
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
             wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            # selects on loads made for every pair, not branches: the loop then vectorizes
+            # selects on loads made for every pair, not branches: the loop can vectorize
             # (SIMD gathers, kernels.PAIR_FASTMATH); every j is a valid index
             wall = j < nb
             vj = volume[j]

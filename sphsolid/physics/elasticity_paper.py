@@ -116,7 +116,7 @@ def deformation_gradient(x, rows, V0, start, index, G, L, F):
     """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s.
 
     The nine sums are scalars, not a 3x3 scratch array per row (an allocation each), so
-    the pair loop vectorizes (``kernels.PAIR_FASTMATH``)."""
+    the pair loop can vectorize (``kernels.PAIR_FASTMATH``)."""
     for s in prange(rows.shape[0]):
         i = rows[s]
         a00 = 0.0

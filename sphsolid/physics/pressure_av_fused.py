@@ -3,10 +3,8 @@ Monaghan's artificial viscosity (``artificial_viscosity_monaghan1992``).
 
 Not a model of its own: the pair terms are the two modules' (``pressure_pair``,
 ``approach``, ``viscosity_pair``), summed into separate accumulators and applied in the
-same order as the two passes apply them, so the forces equal those of running both
-passes to round-off (a relative 4e-14; not bit for bit, because LLVM vectorizes the loop
-bodies, ``kernels.PAIR_FASTMATH``, with other fused multiply-adds:
-``tests/test_pressure.py``). What it saves is the second pass over the neighbour
+same order as the two passes apply them, so the forces are bit-identical to running both
+passes (``tests/test_pressure.py``; this needs strict sums, ``kernels.PAIR_FASTMATH``). What it saves is the second pass over the neighbour
 lists: loading the neighbours, their positions and the kernel gradient once instead of
 twice. The step uses it whenever a scene has both effects.
 """
@@ -37,8 +35,8 @@ def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest
         ay = 0.0
         az = 0.0
         pi = pressure[i]
-        # particle i's fields as scalars: the vectorized loop then holds them in registers
-        # (measured 12% faster than reading them in the loop)
+        # particle i's fields as scalars, read once (with kernels.PAIR_FASTMATH's lane sums
+        # this measured 12% faster than reading them in the loop)
         xi = x[i, 0]
         yi = x[i, 1]
         zi = x[i, 2]

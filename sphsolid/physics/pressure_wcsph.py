@@ -93,7 +93,7 @@ def equation_of_state(eos, c2, gamma, clamp, nb, density, rest_density, pressure
 @njit(cache=True, inline="always")
 def pressure_pair(j, nb, pi, volume, pressure):
     """The pair factor of F_i = -V_i sum_j s_ij grad_i W_ij. A select on loads made for
-    every pair (j is always a valid index), not a branch, so that the pair loops vectorize
+    every pair (j is always a valid index), not a branch, so that the pair loops can vectorize
     (``kernels.PAIR_FASTMATH``)."""
     pj = pressure[j]
     pj = pi if j < nb else pj  # wall: mirrored pressure P_b = P_i
@@ -109,7 +109,7 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
         fy = 0.0
         fz = 0.0
         pi = pressure[i]
-        xi = x[i, 0]  # i's position as scalars (registers in the vectorized loop)
+        xi = x[i, 0]  # i's position as scalars, read once
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
@@ -142,7 +142,7 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
         pi = pressure[i]
         rhoi = rest_density[i]
         fluid_i = kind[i] == 0
-        xi = x[i, 0]  # i's position as scalars (registers in the vectorized loop)
+        xi = x[i, 0]  # i's position as scalars, read once
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
@@ -158,13 +158,13 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
             # within the WCSPH compression (~1%) of Adami's current densities, and a
             # same-material pair keeps (P_i + P_j)/2 (the other select).
             # V_i V_j, not Adami's (V_i^2 + V_j^2)/2 (his Eq. (8)): the paper's Eq. (6)
-            # volume form, so the one-phase limit is Eq. (6) to round-off; both are the
+            # volume form, so the one-phase limit is bit-identical; both are the
             # same to within V_i - V_j, and measured alike on the 1:1000 case.
             # Fluid pairs only: a solid's traction is its EOS pressure plus its elastic
             # stress, which this weighting would not see (measured with it on every
             # pair: the 1:100 light solid gains 11.7% energy instead of 0.3% in 0.06 s,
             # and with same_stiffness reaches 3.2 m/s instead of 0.5 m/s).
-            # Both factors, then a select (& not `and`: no branch), so the loop vectorizes.
+            # Both factors, then a select (& not `and`: no branch; see kernels.PAIR_FASTMATH).
             two_fluids = (j >= nb) & (rhoj != rhoi) & fluid_i & (kind[j] == 0)
             sw = volume[j] * 2.0 * (rhoj * pi + rhoi * pj) / (rhoi + rhoj)
             sm = pressure_pair(j, nb, pi, volume, pressure)  # walls and Eq. (6) pairs
