@@ -40,29 +40,6 @@ VISCOSITY = 3
 #: Laplacian role only: Brookshaw's Laplacian built from the gradient kernel.
 BROOKSHAW = 10
 
-#: Numba ``fastmath`` flags of the loops over neighbour lists (density, forces, elastic
-#: sums). Empty: every sum over a particle's neighbours is a strict left-to-right sum, the
-#: same floating-point result as before the loops were written branch-free.
-#:
-#: Measured and not shipped (2026-12-14): ``{"reassoc", "contract", "arcp", "nsz"}`` lets
-#: LLVM split each such sum into SIMD lanes (gathers of the neighbours' fields, a tree
-#: reduction of the lanes). On duck_stream restored at t = 2.5 s, 1 thread, CPU time: the
-#: density pass 1.92 -> 1.23 ms, pressure + artificial viscosity 4.17 -> 3.28 ms (3.61 ->
-#: 2.38 ms with i's fields hoisted), a whole step 12.5 -> 10.2 ms. Thread-count
-#: independence held (each particle's sum stays in one thread). But the slow hard case
-#: ``test_hard_cases.py::test_two_fluids_long[1:1000]`` (density-weighted interface, 1 s)
-#: became noisier: over 11 neighbour-list orderings (``neighbor_skin`` 0.1-0.3) its peak
-#: compression was 2.84-5.99% and its energy growth 0.52-0.66% with strict sums, against
-#: 3.09-9.77% and 0.52-2.15% with the flags (lane sums in the density pass alone: up to
-#: 8.95% and 5.89%; ``reassoc`` + ``nsz`` alone: up to 8.12% and 1.56%). Its bounds (5%,
-#: 2%) failed at the shipped skin. Speed bought by a noisier hard case is an accuracy drop,
-#: so the flags stay off until that is understood. ``nnan``/``ninf`` must never be added:
-#: the health check relies on NaN and inf propagating. A set, as Numba requires. Numba's
-#: cache keys each compiled loop on its own module's source, not on these flags: after a
-#: change here delete the cached ``*.nbi``/``*.nbc`` files under ``sphsolid/`` (or touch
-#: the modules that import it), or the old loops keep running.
-PAIR_FASTMATH: set = set()
-
 _PI = math.pi
 _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0
 
