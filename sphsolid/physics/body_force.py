@@ -1,5 +1,7 @@
-"""Body force: the force accumulator of every moving particle reset to its weight m_i g
-(the external force of the paper's momentum equation, §3; gravity only, as in its scenes).
+"""Body force: the force accumulator of every moving particle reset to its weight m_i g.
+Gravity is the only external force of the paper's scenes (its text lists the particle
+attributes with f the accumulated force and names no body-force term); the ramp of g(t)
+is ``step.BodyForce`` (physics.md §9.1).
 
 A Numba loop, not the NumPy broadcast ``force[nb:] = mass[nb:, None] * g``: that runs an
 outer loop of n steps over an inner one of length 3 and measured 118-146 us for duck_stream's
