@@ -40,6 +40,36 @@ VISCOSITY = 3
 #: Laplacian role only: Brookshaw's Laplacian built from the gradient kernel.
 BROOKSHAW = 10
 
+#: Numba ``fastmath`` flags of the loops over neighbour lists (density, forces, elastic
+#: sums). ``reassoc`` lets LLVM split a sum over one particle's neighbours into SIMD lanes
+#: (gathers of the neighbours' fields, then a tree reduction of the lanes), which a strict
+#: left-to-right sum forbids; ``contract`` allows fused multiply-adds; ``arcp`` division
+#: by multiplication with a reciprocal; ``nsz`` ignores the sign of zero. Sums change at
+#: round-off level only. Left out on purpose: ``nnan`` and ``ninf`` (the health check
+#: relies on NaN and inf propagating through the forces) and ``afn`` (approximate sqrt).
+#: Each particle's sum is still made by one thread, in an order fixed by its own neighbour
+#: row (LLVM's vector loop depends on the trip count, not on the thread), so results stay
+#: independent of the thread count (``tests/test_determinism.py``); they may differ in
+#: the last bits between CPUs of different vector widths.
+#:
+#: Measured on duck_stream restored at t = 2.5 s (1 thread, CPU time, against strict
+#: sums): density pass 1.92 -> 1.23 ms, pressure + artificial viscosity 4.17 -> 3.28 ms,
+#: a whole step 12.4-12.7 -> 10.1-10.3 ms (``benchmarks/README.md``).
+#:
+#: Stability checked on the hard case that round-off moves most,
+#: the 1:1000 long two-fluid case of ``tests/test_hard_cases.py`` (density-weighted interface,
+#: 1 s), over initial positions perturbed by 1e-9 d (seeds 1-21 strict, 1-16 with the
+#: flags): both give the same distribution (calm runs 2.5-4.8% and 2.4-6.8% peak compression,
+#: energy growth at most 0.79% and 0.70%), and both blow up for the same seed 8 (55% and
+#: 58%); strict sums blow up for seed 20 too. That case is fragile with either (see the
+#: test), not made worse by the lane sums.
+#:
+#: A set, as Numba requires. Numba's cache keys each compiled loop on its own module's
+#: source, not on these flags: after a change here delete the cached ``*.nbi``/``*.nbc``
+#: files under ``sphsolid/`` (or touch the modules that import it), or the old loops keep
+#: running.
+PAIR_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+
 _PI = math.pi
 _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0
 

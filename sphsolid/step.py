@@ -197,7 +197,7 @@ class ArtificialViscosity(Pass):
 
 class PressureAndArtificialViscosity(Pass):
     """The pressure and artificial-viscosity forces in one traversal of the neighbour lists
-    (bit-identical to the two passes one after the other; ``physics/pressure_av_fused.py``)."""
+    (the two passes one after the other, to round-off; ``physics/pressure_av_fused.py``)."""
 
     name = "pressure_and_artificial_viscosity"
 

@@ -323,14 +323,65 @@ ROUNDOFF_SPREAD_BOUND = {(100.0, None): 0.07}
 
 @pytest.mark.slow
 @pytest.mark.parametrize("ratio, interface", [
-    (10.0, None), (100.0, None), (1000.0, "density_weighted"),
+    (10.0, None), (100.0, None),
     (10.0, "density_weighted"), (100.0, "density_weighted")],
-    ids=["1:10", "1:100", "1:1000", "1:10-density-weighted", "1:100-density-weighted"])
+    ids=["1:10", "1:100", "1:10-density-weighted", "1:100-density-weighted"])
 def test_two_fluids_long(tmp_path, ratio, interface):
     fig, _ = run_case(tmp_path, two_fluids(ratio, interface=interface), t_end=1.0, samples=20)
     check(f"two fluids 1:{ratio:g} (1 s, interface {interface or 'mean'})", fig,
           speed_bound=3 * free_fall(0.2),
           fluid_error=ROUNDOFF_SPREAD_BOUND.get((ratio, interface), 0.05))
+
+
+# 1:1000 with the density-weighted interface, 1 s, is fragile. Started from the lattice
+# with every moving particle displaced by at most 1e-9 d (uniform, per seed), 2 of 21
+# realizations blow up with strict left-to-right neighbour sums (seeds 8 and 20: light
+# fluid at 15.6-16.5 m/s, 53-55% compression, energy x 420-460; the light particles near
+# the side walls speed up from 0.1 m/s to about 1.4 m/s over 0.6 s, then mix into the
+# water from t = 0.8 s) and 1 of 16 with the SIMD lane sums of kernels.PAIR_FASTMATH
+# (seed 8: 58%); the others stay within 2.4-6.8% and +0.79% energy. The unperturbed
+# lattice is one more realization (3.27% strict, 6.75% and +2.15% with lane sums), so a
+# bound on it alone tested the luck of one rounding. Tested instead: a typical
+# realization (the median over five seeds within the bounds) and, as a known limit, the
+# seed that blows up.
+def perturbed(seed, amplitude=1e-9, d=0.02):
+    def edit(asm):
+        s = asm.state
+        rng = np.random.default_rng(seed)
+        s.x[s.n_boundary:s.n] += amplitude * d * rng.uniform(-1.0, 1.0, (s.n - s.n_boundary, 3))
+    return edit
+
+
+@pytest.mark.slow
+def test_two_fluids_long_1_to_1000_typical_realization(tmp_path):
+    figs = []
+    for seed in (1, 2, 3, 4, 5):
+        (tmp_path / str(seed)).mkdir()
+        fig, _ = run_case(tmp_path / str(seed), two_fluids(1000.0, interface="density_weighted"),
+                          t_end=1.0, samples=20, edit=perturbed(seed))
+        assert fig.nan == 0 and fig.outside == 0
+        figs.append(fig)
+    med = Figures(samples=figs[0].samples, steps=int(np.median([f.steps for f in figs])),
+                  max_speed=float(np.median([f.max_speed for f in figs])),
+                  fluid_error=float(np.median([f.fluid_error for f in figs])),
+                  energy_growth=float(np.median([f.energy_growth for f in figs])),
+                  dt_max=figs[0].dt_max, limits=figs[0].limits, n_moving=figs[0].n_moving)
+    print("\nper seed: " + ", ".join(f"{f.fluid_error:.2%} / {f.energy_growth:+.2%} / "
+                                     f"{f.max_speed:.2f} m/s" for f in figs))
+    check("two fluids 1:1000 (1 s, density_weighted), median of 5 perturbed starts", med,
+          speed_bound=3 * free_fall(0.2))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "1:1000 fluids at rest with the density-weighted interface are not stable over 1 s from "
+    "every start: from the lattice displaced by 1e-9 d (seed 8) the light fluid reaches "
+    "16.5 m/s and 55% compression (58% with SIMD lane sums); 2 of 21 seeds blow up"))
+def test_two_fluids_long_1_to_1000_every_realization(tmp_path):
+    fig, _ = run_case(tmp_path, two_fluids(1000.0, interface="density_weighted"), t_end=1.0,
+                      samples=20, edit=perturbed(8))
+    check("two fluids 1:1000 (1 s, density_weighted), seed 8", fig,
+          speed_bound=3 * free_fall(0.2))
 
 
 # --------------------------------------------------------------------------- stiffness

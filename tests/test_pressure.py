@@ -11,7 +11,7 @@ every pair force (pressure, Eq. (7) viscosity, Monaghan 1992 artificial viscosit
   forces sum to zero to rounding.
 * The density-weighted pair pressure between two fluids (Adami, Hu & Adams 2013, Eq. (7);
   ``physics.pressure.interface``): it conserves momentum, gives no force in a uniform
-  pressure across a 1:1000 interface, is bit-identical to Eq. (6) where all fluid has one
+  pressure across a 1:1000 interface, equals Eq. (6) to round-off where all fluid has one
   density (solids of any density included), scales the water's push on a light particle by
   exactly 2 rho_l / (rho_l + rho_w), and is the pass a two-fluid scene gets.
 """
@@ -257,10 +257,13 @@ def test_forces_accumulate(kernel_set):
 
 @pytest.mark.parametrize("kernel_set", sorted(KERNEL_SETS))
 @pytest.mark.parametrize("nb", [0, 40])
-def test_fused_pressure_and_viscosity_equal_the_two_passes_bit_for_bit(kernel_set, nb):
-    """The one-traversal pass the step uses when a scene has both effects gives exactly the
-    forces of ``pressure_force`` then ``artificial_viscosity_force`` (walls included:
-    the first ``nb`` particles act as boundary)."""
+def test_fused_pressure_and_viscosity_equal_the_two_passes(kernel_set, nb):
+    """The one-traversal pass the step uses when a scene has both effects gives the forces
+    of ``pressure_force`` then ``artificial_viscosity_force`` (walls included: the first
+    ``nb`` particles act as boundary) to round-off. Not bit for bit: the loops are
+    vectorized with ``kernels.PAIR_FASTMATH``, and LLVM forms fused multiply-adds and
+    lane sums differently in the two loop bodies (measured: 2.3e-13 N of forces of 850 N,
+    a relative 3.6e-14; the bound is 1e-13 relative to the largest force)."""
     from sphsolid.physics.pressure_av_fused import pressure_and_viscosity_force
     ks = KERNEL_SETS[kernel_set]
     c = random_cloud(7, n=300)
@@ -276,7 +279,7 @@ def test_fused_pressure_and_viscosity_equal_the_two_passes_bit_for_bit(kernel_se
                                  c["density"], c["rest_density"], c["volume"], c["pressure"],
                                  start, index, one)
     assert np.abs(two - base).max() > 0.0
-    np.testing.assert_array_equal(one, two)
+    np.testing.assert_allclose(one, two, rtol=0.0, atol=1e-13 * np.abs(two).max())
 
 
 # --------------------------------------------------------------------------- density-weighted pairs
@@ -310,7 +313,11 @@ def test_density_weighted_pair_pressure_conserves_momentum(kernel_set, seed):
 @pytest.mark.parametrize("kernel_set", sorted(KERNEL_SETS))
 def test_density_weighted_is_eq6_for_one_fluid_density(kernel_set):
     """The limit rho_i = rho_j: one fluid density, solids of two other densities, walls: the
-    same floating-point force as pressure_force (every pair takes the mean branch)."""
+    force of pressure_force (every pair takes the mean), to round-off. Not bit for bit:
+    both loops are vectorized (``kernels.PAIR_FASTMATH``) and LLVM fuses multiply-adds
+    differently in the two bodies (measured 4.5e-13 N at most; bound 1e-13 of the largest
+    force). A pair wrongly weighted would be off by (P_i - P_j)(rho_i - rho_j)/(rho_i +
+    rho_j), orders of magnitude more."""
     ks = KERNEL_SETS[kernel_set]
     c = random_cloud(7)
     n = len(c["x"])
@@ -323,7 +330,7 @@ def test_density_weighted_is_eq6_for_one_fluid_density(kernel_set):
     f0 = np.zeros_like(x)
     pressure_force(ks.gradient, H, nb, x, c["volume"], c["pressure"], start, index, f0)
     f = weighted(c, x, H, ks.gradient, start, index, nb)
-    np.testing.assert_array_equal(f, f0)
+    np.testing.assert_allclose(f, f0, rtol=0.0, atol=1e-13 * np.abs(f0).max())
 
 
 def two_phase_lattice(n=8, d=0.02, rho_w=1000.0, rho_l=1.0):

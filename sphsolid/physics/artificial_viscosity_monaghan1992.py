@@ -15,30 +15,38 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import grad_factor
+from ..kernels import PAIR_FASTMATH, grad_factor
 
 
 @njit(cache=True, inline="always")
-def viscosity_pair(i, j, nb, vx, r2, nu0, eps, mass, density, rest_density, volume):
-    """m_j Pi_ij for an approaching pair (vx = v_ij . x_ij < 0); nu0 = 2 alpha h c."""
-    if j < nb:
-        mj = rest_density[i] * volume[j]
-        rho_sum = density[i] + rest_density[i]
-    else:
-        mj = mass[j]
-        rho_sum = density[i] + density[j]
-    return mj * (-(nu0 / rho_sum) * vx / (r2 + eps))
+def viscosity_pair(rhoi, rho0i, j, nb, vx, r2, nu0, eps, mass, density, volume):
+    """m_j Pi_ij for an approaching pair (vx = v_ij . x_ij < 0); nu0 = 2 alpha h c;
+    ``rhoi``/``rho0i``: particle i's density and rest density. Selects on loads made for
+    every pair, not branches, so that the pair loops vectorize (``kernels.PAIR_FASTMATH``);
+    a wall weighs rho0_i V_b and has rho0_i."""
+    wall = j < nb
+    mj = mass[j]
+    rhoj = density[j]
+    mj = rho0i * volume[j] if wall else mj
+    rhoj = rho0i if wall else rhoj
+    return mj * (-(nu0 / (rhoi + rhoj)) * vx / (r2 + eps))
 
 
 @njit(cache=True, inline="always")
-def approach(i, j, nb, v, ex, ey, ez):
-    """v_ij . x_ij (a wall is at rest)."""
-    if j < nb:
-        return v[i, 0] * ex + v[i, 1] * ey + v[i, 2] * ez
-    return (v[i, 0] - v[j, 0]) * ex + (v[i, 1] - v[j, 1]) * ey + (v[i, 2] - v[j, 2]) * ez
+def approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez):
+    """v_ij . x_ij for v_i = (vi0, vi1, vi2) (a wall is at rest: its stored velocity is
+    not read into the sum)."""
+    wall = j < nb
+    wx = v[j, 0]
+    wy = v[j, 1]
+    wz = v[j, 2]
+    wx = 0.0 if wall else wx
+    wy = 0.0 if wall else wy
+    wz = 0.0 if wall else wz
+    return (vi0 - wx) * ex + (vi1 - wy) * ey + (vi2 - wz) * ez
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                                start, index, force):
     n = x.shape[0]
@@ -50,17 +58,24 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
         fx = 0.0
         fy = 0.0
         fz = 0.0
+        # particle i's fields as scalars: the vectorized loop then holds them in registers
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
+        rhoi = density[i]
+        rho0i = rest_density[i]
         for k in range(start[q], start[q + 1]):
-            j = index[k]
-            if j == i:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
-            vx = approach(i, j, nb, v, ex, ey, ez)
+            j = index[k]  # i itself included: g = 0 and v_ii . x_ii = 0 give it weight 0
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
+            vx = approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez)
             r2 = ex * ex + ey * ey + ez * ez
             g = grad_factor(kid, math.sqrt(r2), H)
-            s = viscosity_pair(i, j, nb, vx, r2, nu0, eps, mass, density, rest_density,
+            s = viscosity_pair(rhoi, rho0i, j, nb, vx, r2, nu0, eps, mass, density,
                                volume) * g
             s = s if vx < 0.0 else 0.0  # receding pairs: weight 0 (a select, not a branch)
             fx += s * ex

@@ -16,33 +16,39 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import w
+from ..kernels import PAIR_FASTMATH, w
 
 NUMBER_DENSITY = 0
 STANDARD = 1
 DENSITY_MODELS = {"number_density": NUMBER_DENSITY, "standard": STANDARD}
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, index, density):
     """Density of every moving particle ``i >= nb``; updates ``volume[i] = m_i / rho_i``."""
     n = x.shape[0]
+    standard = model != NUMBER_DENSITY
     for q in prange(n - nb):
         i = nb + q
         s_dyn = 0.0
         s_wall = 0.0
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
             j = index[k]
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            if j < nb:
-                s_wall += volume[j] * wij
-            elif model == NUMBER_DENSITY:
-                s_dyn += wij
-            else:
-                s_dyn += mass[j] * wij
+            # selects on loads made for every pair, not branches: the loop then vectorizes
+            # (SIMD gathers, kernels.PAIR_FASTMATH); every j is a valid index
+            wall = j < nb
+            vj = volume[j]
+            mj = mass[j]
+            s_wall += vj * wij if wall else 0.0
+            dyn = mj * wij if standard else wij
+            s_dyn += 0.0 if wall else dyn
         if model == NUMBER_DENSITY:
             rho = mass[i] * s_dyn + rest_density[i] * s_wall  # Eq. (5) + walls
         else:

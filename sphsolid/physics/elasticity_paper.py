@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import grad_factor
+from ..kernels import PAIR_FASTMATH, grad_factor
 
 
 def lame(youngs_modulus: float, poisson_ratio: float):
@@ -111,12 +111,12 @@ class RestConfiguration:
                     self.Q[s] = M @ self.L[s]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def deformation_gradient(x, rows, V0, start, index, G, L, F):
     """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s.
 
-    The nine sums are scalars, not a 3x3 scratch array allocated per row; the same
-    operations in the same order, so the same F bit for bit."""
+    The nine sums are scalars, not a 3x3 scratch array per row (an allocation each), so
+    the pair loop vectorizes (``kernels.PAIR_FASTMATH``)."""
     for s in prange(rows.shape[0]):
         i = rows[s]
         a00 = 0.0
@@ -222,7 +222,7 @@ def stvk_stress(F, Q, lam, mu, P, energy_density):
         energy_density[s] = mu[s] * ee + 0.5 * lam[s] * tr * tr
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def elastic_force(rows, V0, start, index, G, L, P, force):
     """f_s = sum_j V0_s V0_j (P_s L_s^T + P_j L_j^T) G_sj, added to the force of each row.
 

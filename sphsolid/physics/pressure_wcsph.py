@@ -48,7 +48,10 @@ speed for every material it is the acoustic interface pressure (Z_j P_i + Z_i P_
 is conserved exactly), but each pair term departs from the mean's by -(P_i - P_j)(rho_i
 - rho_j)/(rho_i + rho_j), which no internal energy of the number density accounts for,
 so energy is not conserved to the same degree: measured +0.47 to +0.59% of E_ref over 1 s at 1:10, 1:100 and 1:1000 (the mean:
-+0.23 to +0.77%; tests/test_hard_cases.py::test_two_fluids_long). It is not the default:
++0.23 to +0.77%; tests/test_hard_cases.py::test_two_fluids_long). At 1:1000 that holds
+for most starts only: from the lattice displaced by 1e-9 d, 2 of 21 seeds blow up within
+the second (the light fluid mixes into the water; test_hard_cases.py's
+test_two_fluids_long_1_to_1000_* and the note above them). It is not the default:
 at 1:10 on tests/test_validation.py's slab (d = 0.02 m) the light fluid's rms speed is
 0.148 m/s against the mean's 0.121 (at d = 0.01 m 0.084 against 0.086).
 """
@@ -58,7 +61,7 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import grad_factor
+from ..kernels import PAIR_FASTMATH, grad_factor
 
 LINEAR = 0
 TAIT = 1
@@ -92,13 +95,15 @@ def equation_of_state(eos, c2, gamma, clamp, nb, density, rest_density, pressure
 
 @njit(cache=True, inline="always")
 def pressure_pair(j, nb, pi, volume, pressure):
-    """The pair factor of F_i = -V_i sum_j s_ij grad_i W_ij."""
-    if j < nb:
-        return volume[j] * 2.0 * pi  # wall: mirrored pressure P_b = P_i
-    return volume[j] * (pi + pressure[j])  # Eq. (6), consistent factor
+    """The pair factor of F_i = -V_i sum_j s_ij grad_i W_ij. A select on loads made for
+    every pair (j is always a valid index), not a branch, so that the pair loops vectorize
+    (``kernels.PAIR_FASTMATH``)."""
+    pj = pressure[j]
+    pj = pi if j < nb else pj  # wall: mirrored pressure P_b = P_i
+    return volume[j] * (pi + pj)  # Eq. (6), consistent factor
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
     n = x.shape[0]
     for q in prange(n - nb):
@@ -107,11 +112,14 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
         fy = 0.0
         fz = 0.0
         pi = pressure[i]
+        xi = x[i, 0]  # i's position as scalars (registers in the vectorized loop)
+        yi = x[i, 1]
+        zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
             j = index[k]
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
             s = pressure_pair(j, nb, pi, volume, pressure)
             fx += s * g * ex
@@ -123,7 +131,7 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
         force[i, 2] -= vi * fz
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_density, kind,
                                     start, index, force):
     """Eq. (6) with the density-weighted pair pressure between two fluids of different rest
@@ -137,28 +145,33 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
         pi = pressure[i]
         rhoi = rest_density[i]
         fluid_i = kind[i] == 0
+        xi = x[i, 0]  # i's position as scalars (registers in the vectorized loop)
+        yi = x[i, 1]
+        zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
             j = index[k]
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            if j >= nb and rest_density[j] != rhoi and fluid_i and kind[j] == 0:
-                # Adami et al. 2013 Eq. (7), weighted by the rest densities rho0, not the
-                # current ones: these are the phases' acoustic impedances rho0 c (one c),
-                # within the WCSPH compression (~1%) of Adami's current densities, and a
-                # same-material pair keeps (P_i + P_j)/2 exactly (the else branch).
-                # V_i V_j, not Adami's (V_i^2 + V_j^2)/2 (his Eq. (8)): the paper's Eq. (6)
-                # volume form, so the one-phase limit is bit-identical; both are the same to
-                # within V_i - V_j, and measured alike on the 1:1000 case.
-                # Fluid pairs only: a solid's traction is its EOS pressure plus its elastic
-                # stress, which this weighting would not see (measured with it on every
-                # pair: the 1:100 light solid gains 11.7% energy instead of 0.3% in 0.06 s,
-                # and with same_stiffness reaches 3.2 m/s instead of 0.5 m/s).
-                rhoj = rest_density[j]
-                s = volume[j] * 2.0 * (rhoj * pi + rhoi * pressure[j]) / (rhoi + rhoj)
-            else:
-                s = pressure_pair(j, nb, pi, volume, pressure)  # walls and Eq. (6) pairs
+            rhoj = rest_density[j]
+            pj = pressure[j]
+            # Adami et al. 2013 Eq. (7), weighted by the rest densities rho0, not the
+            # current ones: these are the phases' acoustic impedances rho0 c (one c),
+            # within the WCSPH compression (~1%) of Adami's current densities, and a
+            # same-material pair keeps (P_i + P_j)/2 (the other select).
+            # V_i V_j, not Adami's (V_i^2 + V_j^2)/2 (his Eq. (8)): the paper's Eq. (6)
+            # volume form, so the one-phase limit is Eq. (6) to round-off; both are the
+            # same to within V_i - V_j, and measured alike on the 1:1000 case.
+            # Fluid pairs only: a solid's traction is its EOS pressure plus its elastic
+            # stress, which this weighting would not see (measured with it on every
+            # pair: the 1:100 light solid gains 11.7% energy instead of 0.3% in 0.06 s,
+            # and with same_stiffness reaches 3.2 m/s instead of 0.5 m/s).
+            # Both factors, then a select (& not `and`: no branch), so the loop vectorizes.
+            two_fluids = (j >= nb) & (rhoj != rhoi) & fluid_i & (kind[j] == 0)
+            sw = volume[j] * 2.0 * (rhoj * pi + rhoi * pj) / (rhoi + rhoj)
+            sm = pressure_pair(j, nb, pi, volume, pressure)  # walls and Eq. (6) pairs
+            s = sw if two_fluids else sm
             fx += s * g * ex
             fy += s * g * ey
             fz += s * g * ez
