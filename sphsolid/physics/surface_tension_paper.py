@@ -139,7 +139,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import grad_factor, w
+from ..kernels import PAIR_FASTMATH, grad_factor, w
 
 #: |sum_j x_ij . grad W_ij V_j| below which the curvature is set to 0 (full neighbourhood: 3)
 _DEN_MIN = 1e-3
@@ -150,7 +150,7 @@ _LAMBDA_MIN = 0.5
 _INTERFACE_OFFSET = 0.3
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def colour_gradient(kid, H, h, threshold, nb, x, volume, density, phase, sigma_air, sigma_pair,
                     start, index, grad_c, stress_dir, normal, reliable, weight, delta):
     """Steps 1 and 2 for every moving particle ``i >= nb``.
@@ -180,32 +180,37 @@ def colour_gradient(kid, H, h, threshold, nb, x, volume, density, phase, sigma_a
         ox = 0.0  # own phase and walls only: the normal's direction and reliability
         oy = 0.0
         oz = 0.0
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for kk in range(start[q], start[q + 1]):
+            # every pair, then selects (no branch, so the loop vectorizes: PAIR_FASTMATH);
+            # i itself has g = 0 and adds nothing
             j = index[kk]
-            if j == i:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
             vj = volume[j]
             a = (vi * vi + vj * vj) / vi * g
             fx += a * ex
             fy += a * ey
             fz += a * ez
-            if j < nb or phase[j] == pi:
-                ox += a * ex
-                oy += a * ey
-                oz += a * ez
-            else:
-                b = a * rhoi / (rhoi + density[j])  # Eq. (10)'s density weight
-                kx -= b * ex
-                ky -= b * ey
-                kz -= b * ez
-                sp = sigma_pair[pi, phase[j]]
-                sx -= sp * b * ex
-                sy -= sp * b * ey
-                sz -= sp * b * ez
+            pj = phase[j]
+            own = (j < nb) | (pj == pi)  # own phase and walls
+            ao = a if own else 0.0
+            ox += ao * ex
+            oy += ao * ey
+            oz += ao * ez
+            b = a * rhoi / (rhoi + density[j])  # Eq. (10)'s density weight
+            b = 0.0 if own else b
+            kx -= b * ex
+            ky -= b * ey
+            kz -= b * ez
+            sp = sigma_pair[pi, pi if own else pj]  # a valid phase in every lane
+            sx -= sp * b * ex
+            sy -= sp * b * ey
+            sz -= sp * b * ez
         gx = fx + kx
         gy = fy + ky
         gz = fz + kz
@@ -288,14 +293,13 @@ def reproducing_divergence(kid, H, nb, x, volume, phase, field, mask, start, ind
 @njit(cache=True, inline="always")
 def _w2(t, H):
     """The cubic spline in 2D, support H: ``40/(7 pi H^2)`` times the 3D kernel's shape."""
-    if t >= H:
-        return 0.0
-    q = t / H
+    q = t / H  # both pieces, then selects (no branch in the pair loop), as kernels.w
     k = 40.0 / (7.0 * math.pi * H * H)
-    if q <= 0.5:
-        return k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
     u = 1.0 - q
-    return 2.0 * k * u * u * u
+    inner = k * (6.0 * q * q * q - 6.0 * q * q + 1.0)
+    outer = 2.0 * k * u * u * u
+    val = inner if q <= 0.5 else outer
+    return val if t < H else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -312,7 +316,7 @@ def _force_factor(k, v, lam):
     return k * f * f / max(lam, _LAMBDA_MIN)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stress_dir, delta,
                     start, index, kappa, area_norm, force, apply=True):
     """Steps 3 and 4: curvature kappa_i [1/m], the delta density per unit area Lambda_i
@@ -338,26 +342,29 @@ def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stre
         nix = normal[i, 0]
         niy = normal[i, 1]
         niz = normal[i, 2]
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
+        H2 = H * H
         for kk in range(start[q], start[q + 1]):
+            # every pair, then selects (no branch, so the loop vectorizes: PAIR_FASTMATH):
+            # i itself, walls and neighbours without a normal weigh 0
             j = index[kk]
-            if j == i or j < nb or reliable[j] == 0:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            use = (j != i) & (j >= nb) & (reliable[j] != 0)
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             r2 = ex * ex + ey * ey + ez * ez
             g = grad_factor(kid, math.sqrt(r2), H) * volume[j] * weight[j]
+            g = g if use else 0.0
             en = ex * nix + ey * niy + ez * niz
-            if phase[j] == pi:
-                px = nix - normal[j, 0]
-                py = niy - normal[j, 1]
-                pz = niz - normal[j, 2]
-                if r2 < H * H:
-                    lam += delta[j] * _w2(math.sqrt(max(r2 - en * en, 0.0)), H)
-            else:  # normals are opposite across an interface
-                px = nix + normal[j, 0]
-                py = niy + normal[j, 1]
-                pz = niz + normal[j, 2]
+            same = phase[j] == pi
+            sg = -1.0 if same else 1.0  # normals are opposite across an interface
+            px = nix + sg * normal[j, 0]
+            py = niy + sg * normal[j, 1]
+            pz = niz + sg * normal[j, 2]
+            dl = delta[j] * _w2(math.sqrt(max(r2 - en * en, 0.0)), H)
+            lam += dl if use & same & (r2 < H2) else 0.0
             num += g * (px * ex + py * ey + pz * ez)
             den += g * (r2 - en * en)
         k = 2.0 * num / den if den < -_DEN_MIN else 0.0
@@ -371,7 +378,7 @@ def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stre
             force[i, 2] += s * niz
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, start, index,
                      out):
     """``out[i] = normalise(sum_j V_j W_ij n_j)`` over i's reliable same-phase neighbours
@@ -389,14 +396,18 @@ def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, st
         sx = wv * normal[i, 0]
         sy = wv * normal[i, 1]
         sz = wv * normal[i, 2]
+        pi = phase[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for kk in range(start[q], start[q + 1]):
-            j = index[kk]
-            if j == i or j < nb or reliable[j] == 0 or phase[j] != phase[i]:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            j = index[kk]  # every pair, then a select (the loop vectorizes)
+            use = (j != i) & (j >= nb) & (reliable[j] != 0) & (phase[j] == pi)
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j] * weight[j]
+            wv = wv if use else 0.0
             sx += wv * normal[j, 0]
             sy += wv * normal[j, 1]
             sz += wv * normal[j, 2]
@@ -411,7 +422,7 @@ def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, st
             out[i, 2] = normal[i, 2]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, weight, kappa, normal,
                              stress_dir, area_norm, start, index, kappa_s, force):
     """Shepard average of kappa over i's reliable same-phase neighbours (i included), then
@@ -424,14 +435,18 @@ def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, weight, ka
             continue
         num = 0.0
         den = 0.0
+        pi = phase[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
         for kk in range(start[q], start[q + 1]):
-            j = index[kk]
-            if j < nb or reliable[j] == 0 or phase[j] != phase[i]:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            j = index[kk]  # every pair (i included), then a select (the loop vectorizes)
+            use = (j >= nb) & (reliable[j] != 0) & (phase[j] == pi)
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j] * weight[j]
+            wv = wv if use else 0.0
             num += wv * kappa[j]
             den += wv
         k = num / den if den > 0.0 else 0.0
