@@ -146,15 +146,19 @@ def grad_factor(kid, r, H):
 
 @njit(cache=True, inline="always")
 def laplacian(lap_kid, grad_kid, r, H):
-    """Laplacian weight L(r) >= 0 used in ``sum_j V_j (A_j - A_i) L_ij ~ lap A``."""
-    if r >= H:
-        return 0.0
+    """Laplacian weight L(r) >= 0 used in ``sum_j V_j (A_j - A_i) L_ij ~ lap A``.
+
+    The kernel choice is loop-invariant; the support test is a select, not a branch, so
+    that pair loops can vectorize (``PAIR_FASTMATH``); the same values."""
     if lap_kid == VISCOSITY:
-        return 45.0 / (_PI * H**6) * (H - r)
-    if lap_kid == POLY6:
-        return -945.0 / (32.0 * _PI * H**9) * (H * H - r * r) * (3.0 * H * H - 7.0 * r * r)
-    # Brookshaw 1985: -2 r W'(r) / (r^2 + 0.01 H^2); the 0.01 H^2 keeps coincident pairs finite.
-    return -2.0 * r * dw(grad_kid, r, H) / (r * r + 0.01 * H * H)
+        val = 45.0 / (_PI * H**6) * (H - r)
+    elif lap_kid == POLY6:
+        val = -945.0 / (32.0 * _PI * H**9) * (H * H - r * r) * (3.0 * H * H - 7.0 * r * r)
+    else:
+        # Brookshaw 1985: -2 r W'(r) / (r^2 + 0.01 H^2); the 0.01 H^2 keeps coincident
+        # pairs finite.
+        val = -2.0 * r * dw(grad_kid, r, H) / (r * r + 0.01 * H * H)
+    return val if r < H else 0.0
 
 
 @dataclass(frozen=True)

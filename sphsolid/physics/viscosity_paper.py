@@ -14,10 +14,10 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import laplacian
+from ..kernels import PAIR_FASTMATH, laplacian
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, index, force):
     n = x.shape[0]
     for q in prange(n - nb):
@@ -26,24 +26,33 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
         fy = 0.0
         fz = 0.0
         mui = viscosity[i]
+        xi = x[i, 0]
+        yi = x[i, 1]
+        zi = x[i, 2]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
         for k in range(start[q], start[q + 1]):
+            # every pair, then selects (no branch: the loop vectorizes, PAIR_FASTMATH); i
+            # itself adds s (v_i - v_i) = 0
             j = index[k]
-            if j == i:
-                continue
-            ex = x[i, 0] - x[j, 0]
-            ey = x[i, 1] - x[j, 1]
-            ez = x[i, 2] - x[j, 2]
+            ex = xi - x[j, 0]
+            ey = yi - x[j, 1]
+            ez = zi - x[j, 2]
             lap = laplacian(lap_kid, grad_kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            if j < nb:
-                s = mui * volume[j] * lap  # wall at rest, mu_b = mu_i
-                fx -= s * v[i, 0]
-                fy -= s * v[i, 1]
-                fz -= s * v[i, 2]
-            else:
-                s = 0.5 * (mui + viscosity[j]) * volume[j] * lap  # Eq. (7)
-                fx += s * (v[j, 0] - v[i, 0])
-                fy += s * (v[j, 1] - v[i, 1])
-                fz += s * (v[j, 2] - v[i, 2])
+            wall = j < nb
+            muj = viscosity[j]
+            muj = mui if wall else muj  # wall: mu_b = mu_i, at rest
+            wx = v[j, 0]
+            wy = v[j, 1]
+            wz = v[j, 2]
+            wx = 0.0 if wall else wx
+            wy = 0.0 if wall else wy
+            wz = 0.0 if wall else wz
+            s = 0.5 * (mui + muj) * volume[j] * lap  # Eq. (7)
+            fx += s * (wx - vi0)
+            fy += s * (wy - vi1)
+            fz += s * (wz - vi2)
         vi = volume[i]
         force[i, 0] += vi * fx
         force[i, 1] += vi * fy
