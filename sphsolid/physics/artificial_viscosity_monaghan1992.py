@@ -16,6 +16,7 @@ import math
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
+from .boundary_akinci2012 import neighbour_velocity
 
 
 @njit(cache=True, inline="always")
@@ -34,15 +35,8 @@ def viscosity_pair(rhoi, rho0i, j, nb, vx, r2, nu0, eps, mass, density, volume):
 
 @njit(cache=True, inline="always")
 def approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez):
-    """v_ij . x_ij for v_i = (vi0, vi1, vi2) (a wall is at rest: its stored velocity is
-    not read into the sum)."""
-    wall = j < nb
-    wx = v[j, 0]
-    wy = v[j, 1]
-    wz = v[j, 2]
-    wx = 0.0 if wall else wx
-    wy = 0.0 if wall else wy
-    wz = 0.0 if wall else wz
+    """v_ij . x_ij for v_i = (vi0, vi1, vi2) (a wall is at rest)."""
+    wx, wy, wz = neighbour_velocity(j, nb, v)
     return (vi0 - wx) * ex + (vi1 - wy) * ey + (vi2 - wz) * ez
 
 

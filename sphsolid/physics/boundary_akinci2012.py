@@ -75,6 +75,18 @@ def akinci_volumes(xb: np.ndarray, kid: int, H: float) -> np.ndarray:
     return _volumes(xb, start, index, kid, H)
 
 
+@njit(cache=True, inline="always")
+def neighbour_velocity(j, nb, v):
+    """Velocity of neighbour j [m/s]; a wall particle (j < nb) is at rest. Its stored
+    velocity is loaded and then dropped by a select, not skipped by a branch, so the pair
+    loops that call this can vectorize (``kernels.PAIR_FASTMATH``)."""
+    wall = j < nb
+    wx = v[j, 0]
+    wy = v[j, 1]
+    wz = v[j, 2]
+    return (0.0 if wall else wx), (0.0 if wall else wy), (0.0 if wall else wz)
+
+
 @njit(cache=True, parallel=True)
 def _volumes(xb, start, index, kid, H):
     out = np.empty(xb.shape[0])

@@ -15,6 +15,7 @@ import math
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, laplacian
+from .boundary_akinci2012 import neighbour_velocity
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
@@ -40,15 +41,9 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
             lap = laplacian(lap_kid, grad_kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            wall = j < nb
             muj = viscosity[j]
-            muj = mui if wall else muj  # wall: mu_b = mu_i, at rest
-            wx = v[j, 0]
-            wy = v[j, 1]
-            wz = v[j, 2]
-            wx = 0.0 if wall else wx
-            wy = 0.0 if wall else wy
-            wz = 0.0 if wall else wz
+            muj = mui if j < nb else muj  # wall: mu_b = mu_i, at rest
+            wx, wy, wz = neighbour_velocity(j, nb, v)
             s = 0.5 * (mui + muj) * volume[j] * lap  # Eq. (7)
             fx += s * (wx - vi0)
             fy += s * (wy - vi1)
