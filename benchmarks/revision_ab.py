@@ -25,23 +25,14 @@ import tempfile
 
 _CHILD = r"""
 import json, statistics, sys, time
-repo, scene_path, out, threads, warm, chunks, steps = sys.argv[1:8]
-sys.path.insert(0, repo)
+repo, here, scene_path, out, threads, warm, chunks, steps = sys.argv[1:9]
+sys.path.insert(0, repo)  # the side's sphsolid, then this tree's benchmarks (its helper
+sys.path.insert(1, here)  # imports sphsolid inside the function: the side's)
 import numba
 numba.set_num_threads(int(threads))
 import sphsolid
-from sphsolid import checkpoint
-from sphsolid.assemble import assemble
-from sphsolid.scene import load_scene
-from sphsolid.simulation import Simulation, frame_times
-scene = load_scene(scene_path)
-asm = assemble(scene, scene_path)
-sim = Simulation(scene, asm)
-ck = checkpoint.read(out + "/" + checkpoint.NAME)
-t = float.fromhex(ck["meta"]["t_hex"])
-checkpoint.restore(sim, ck, checkpoint.fingerprint(scene, asm),
-                   frame_times(max(scene.simulation.end_time, t + 1.0), scene.simulation.fps), out)
-sim.t_next_frame = sim.t + 1.0  # no frame start inside the timed steps
+from restored_ab import restored
+sim = restored(scene_path, out)
 for _ in range(int(warm)):
     sim.step()
 for k in sim.timers:
@@ -60,7 +51,8 @@ print(json.dumps({"package": sphsolid.__file__, "t": sim.t, "cpu_ms_per_step": s
 
 
 def run_side(repo: str, args) -> dict:
-    cmd = [sys.executable, "-c", _CHILD, repo, os.path.abspath(args.scene),
+    here = os.path.dirname(os.path.abspath(__file__))
+    cmd = [sys.executable, "-c", _CHILD, repo, here, os.path.abspath(args.scene),
            os.path.abspath(args.out), str(args.threads), str(args.warm), str(args.chunks),
            str(args.steps)]
     env = dict(os.environ, PYTHONPATH=repo)
