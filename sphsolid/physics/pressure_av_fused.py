@@ -2,8 +2,8 @@
 Monaghan's artificial viscosity (``artificial_viscosity_monaghan1992``).
 
 Not a model of its own: the pair terms are the two modules' (``pressure_pair``,
-``approach``, ``viscosity_pair``), summed into separate accumulators and applied in the
-same order as the two passes apply them, so the forces equal those of running both
+``approach``, ``viscosity_pair``, written out in the loop: see there), summed into
+separate accumulators and applied in the same order as the two passes apply them, so the forces equal those of running both
 passes to round-off (a relative 4e-14; not bit for bit, because LLVM vectorizes the loop
 bodies, ``kernels.PAIR_FASTMATH``, with other fused multiply-adds:
 ``tests/test_pressure.py``). What it saves is the second pass over the neighbour
@@ -16,9 +16,8 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, grad_factor
-from .artificial_viscosity_monaghan1992 import approach, viscosity_pair
-from .pressure_wcsph import pressure_pair
+from ..kernels import _R_EPS, PAIR_FASTMATH, dw
+from .boundary_akinci2012 import neighbour_velocity
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
@@ -53,20 +52,41 @@ def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
             r2 = ex * ex + ey * ey + ez * ez
-            g = grad_factor(kid, math.sqrt(r2), H)
-            s = pressure_pair(j, nb, pi, volume, pressure)
-            px += s * g * ex
-            py += s * g * ey
-            pz += s * g * ez
-            # every pair, receding ones (vx >= 0) and i itself (g = 0) with weight 0: a
-            # select instead of a branch that goes either way (15% faster, same sums)
-            vx = approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez)
-            s = viscosity_pair(rhoi, rho0i, j, nb, vx, r2, nu0, eps, mass, density,
-                               volume) * g
-            s = s if vx < 0.0 else 0.0
-            ax += s * ex
-            ay += s * ey
-            az += s * ez
+            # the pair terms of pressure_pair, approach and viscosity_pair, and
+            # kernels.grad_factor, written out here with each neighbour field loaded once
+            # and i itself (r = 0) given g = 0 by selects: called through those helpers
+            # this loop ran 10% slower (2.26 against 2.03 ms on duck_stream restored at
+            # t = 2.5 s, 1 thread), with the same sums to 4e-16. ``tests/test_pressure.py``
+            # holds it to the two passes.
+            r = math.sqrt(r2)
+            near = r < _R_EPS * H
+            d = dw(kid, r, H)
+            wall = j < nb
+            mj = mass[j]
+            rhoj = density[j]
+            vj = volume[j]
+            mj = rho0i * vj if wall else mj  # a wall weighs rho0_i V_b, has rho0_i
+            rhoj = rho0i if wall else rhoj
+            a = rhoi + rhoj
+            b = r2 + eps
+            g = d / (H if near else r)
+            g = 0.0 if near else g
+            pj = pressure[j]
+            pj = pi if wall else pj  # wall: mirrored pressure P_b = P_i
+            sp = vj * (pi + pj) * g
+            px += sp * ex
+            py += sp * ey
+            pz += sp * ez
+            wx, wy, wz = neighbour_velocity(j, nb, v)  # a wall is at rest
+            vx = (vi0 - wx) * ex + (vi1 - wy) * ey + (vi2 - wz) * ez
+            sv = mj * (-(nu0 / a) * vx / b) * g  # m_j Pi_ij grad_factor
+            sv = 0.0 if near else sv
+            # receding pairs (vx >= 0) get weight 0 by a select, not a branch that goes
+            # either way (15% faster, same sums)
+            sv = sv if vx < 0.0 else 0.0
+            ax += sv * ex
+            ay += sv * ey
+            az += sv * ez
         vi = volume[i]
         force[i, 0] -= vi * px
         force[i, 1] -= vi * py
