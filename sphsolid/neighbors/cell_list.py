@@ -156,7 +156,7 @@ def _filter(x, first, H2, sstart, sindex, counts, rows):
         zi = x[i, 2]
         c = sstart[q]
         for k in range(sstart[q], sstart[q + 1]):
-            j = sindex[k]
+            j = np.uint32(sindex[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
@@ -62,7 +63,9 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
         rhoi = density[i]
         rho0i = rest_density[i]
         for k in range(start[q], start[q + 1]):
-            j = index[k]  # i itself included: g = 0 and v_ii . x_ii = 0 give it weight 0
+            # unsigned (see kernels.py); i itself included: g = 0 and v_ii . x_ii = 0 give
+            # it weight 0
+            j = np.uint32(index[k])
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, w
@@ -36,7 +37,7 @@ def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, ind
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
-            j = index[k]
+            j = np.uint32(index[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]

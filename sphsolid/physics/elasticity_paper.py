@@ -132,8 +132,8 @@ def deformation_gradient(x, rows, V0, start, index, G, L, F):
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[s], start[s + 1]):
-            t = index[k]
-            j = rows[t]
+            t = np.uint32(index[k])  # unsigned: see kernels.py
+            j = np.uint32(rows[t])
             v = V0[t]
             dx = v * (x[j, 0] - xi)
             dy = v * (x[j, 1] - yi)
@@ -241,7 +241,7 @@ def elastic_force(rows, V0, start, index, G, L, P, force):
         fy = 0.0
         fz = 0.0
         for k in range(start[s], start[s + 1]):
-            t = index[k]
+            t = np.uint32(index[k])  # unsigned: see kernels.py
             g0 = G[k, 0]
             g1 = G[k, 1]
             g2 = G[k, 2]

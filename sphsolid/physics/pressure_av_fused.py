@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import _R_EPS, PAIR_FASTMATH, dw
@@ -47,7 +48,7 @@ def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest
         rhoi = density[i]
         rho0i = rest_density[i]
         for k in range(start[q], start[q + 1]):
-            j = index[k]
+            j = np.uint32(index[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]

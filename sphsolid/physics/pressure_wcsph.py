@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
@@ -116,7 +117,7 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
-            j = index[k]
+            j = np.uint32(index[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
@@ -149,7 +150,7 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
         yi = x[i, 1]
         zi = x[i, 2]
         for k in range(start[q], start[q + 1]):
-            j = index[k]
+            j = np.uint32(index[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]

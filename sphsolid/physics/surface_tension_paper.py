@@ -186,7 +186,7 @@ def colour_gradient(kid, H, h, threshold, nb, x, volume, density, phase, sigma_a
         for kk in range(start[q], start[q + 1]):
             # every pair, then selects (no branch, so the loop vectorizes: PAIR_FASTMATH);
             # i itself has g = 0 and adds nothing
-            j = index[kk]
+            j = np.uint32(index[kk])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
@@ -349,7 +349,7 @@ def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stre
         for kk in range(start[q], start[q + 1]):
             # every pair, then selects (no branch, so the loop vectorizes: PAIR_FASTMATH):
             # i itself, walls and neighbours without a normal weigh 0
-            j = index[kk]
+            j = np.uint32(index[kk])  # unsigned: see kernels.py
             use = (j != i) & (j >= nb) & (reliable[j] != 0)
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
@@ -401,7 +401,8 @@ def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, st
         yi = x[i, 1]
         zi = x[i, 2]
         for kk in range(start[q], start[q + 1]):
-            j = index[kk]  # every pair, then a select (the loop vectorizes)
+            # unsigned (see kernels.py); every pair, then a select (the loop vectorizes)
+            j = np.uint32(index[kk])
             use = (j != i) & (j >= nb) & (reliable[j] != 0) & (phase[j] == pi)
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
@@ -440,7 +441,9 @@ def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, weight, ka
         yi = x[i, 1]
         zi = x[i, 2]
         for kk in range(start[q], start[q + 1]):
-            j = index[kk]  # every pair (i included), then a select (the loop vectorizes)
+            # unsigned (see kernels.py); every pair (i included), then a select (the loop
+            # vectorizes)
+            j = np.uint32(index[kk])
             use = (j >= nb) & (reliable[j] != 0) & (phase[j] == pi)
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
@@ -476,7 +479,7 @@ def difference_form_gradient(kid, H, nb, x, volume, density, phase, start, index
         gy = 0.0
         gz = 0.0
         for kk in range(start[q], start[q + 1]):
-            j = index[kk]
+            j = np.uint32(index[kk])  # unsigned: see kernels.py
             if j == i or j < nb or phase[j] == phase[i]:
                 continue
             ex = x[i, 0] - x[j, 0]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, laplacian
@@ -36,7 +37,7 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
         for k in range(start[q], start[q + 1]):
             # every pair, then selects (no branch: the loop vectorizes, PAIR_FASTMATH); i
             # itself adds s (v_i - v_i) = 0
-            j = index[k]
+            j = np.uint32(index[k])  # unsigned: see kernels.py
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
