@@ -73,10 +73,10 @@ PAIR_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 # Unsigned neighbour indices: the pair loops read each neighbour index as
 # ``np.uint32(index[k])``. Numba indexes an array with a signed integer through Python's
 # negative-index wraparound (a compare and a select per array and pair, in the vector
-# loop); an unsigned index has none. The lists
-# hold int32 indices >= 0, so the values are unchanged (bit for bit). Measured on
-# duck_stream restored at t = 2.5 s (1 thread, the same process): density pass 0.895 ->
-# 0.802 ms, fused pressure + viscosity 1.84 -> 1.79 ms, the superset filter 1.00 -> 0.93.
+# loop); an unsigned index has none. The lists hold int32 indices >= 0, so the values
+# are unchanged (bit for bit). Measured on duck_stream restored at t = 2.5 s (1 thread,
+# the same process): density pass 0.895 -> 0.802 ms, fused pressure + viscosity 1.84 ->
+# 1.79 ms, the superset filter 1.00 -> 0.93.
 
 _PI = math.pi
 _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0

@@ -3,10 +3,10 @@ Monaghan's artificial viscosity (``artificial_viscosity_monaghan1992``).
 
 Not a model of its own: the pair terms are the two modules' (``pressure_pair``,
 ``approach``, ``viscosity_pair``, written out in the loop: see there), summed into
-separate accumulators and applied in the same order as the two passes apply them, so the forces equal those of running both
-passes to round-off (a relative 4e-14; not bit for bit, because LLVM vectorizes the loop
-bodies, ``kernels.PAIR_FASTMATH``, with other fused multiply-adds:
-``tests/test_pressure.py``). What it saves is the second pass over the neighbour
+separate accumulators and applied in the same order as the two passes apply them, so the
+forces equal those of running both passes to round-off (a relative 4e-14; not bit for
+bit, because LLVM vectorizes the loop bodies, ``kernels.PAIR_FASTMATH``, with other fused
+multiply-adds: ``tests/test_pressure.py``). What it saves is the second pass over the neighbour
 lists: loading the neighbours, their positions and the kernel gradient once instead of
 twice. The step uses it whenever a scene has both effects.
 """
