@@ -28,6 +28,13 @@ Studies (the reference each one is measured against):
 
 Wall time is the stepping alone, without the first step (it holds Numba's compilation or
 cache load), divided by the simulated time it covered.
+
+Round-off realisations: a case with ``perturb_seed`` k > 0 starts from its lattice with
+every moving particle displaced by at most ``PERTURB_AMPLITUDE`` d (uniform, seeded by k);
+k = 0 (or none) is the lattice as built. The flows of the hydrostatic tank and the dam
+break are chaotic enough that one such change moves their error by about +-20% (the tank:
+0.050-0.078 over seven neighbour orderings at one revision), so ``accuracy_cost.py`` runs
+each repeat from its own realisation and reports the median error and its range.
 """
 from __future__ import annotations
 
@@ -48,6 +55,10 @@ MARTIN_MOYCE = {
     "a=1.125in": [(0.849, 1.245), (1.212, 1.443), (1.602, 1.884), (2.283, 2.689), (2.950, 3.728)],
     "a=2.25in": [(0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995)],
 }
+
+#: largest initial displacement of a perturbed start, in particle spacings: far below
+#: any physical scale, a round-off-sized change (tests/test_hard_cases.py uses the same)
+PERTURB_AMPLITUDE = 1e-9
 
 # the shipped defaults: the paper's operating point (every other knob is the scene's own)
 DEFAULTS = {"speed_factor": 10.0, "kernel": "cubic", "support_ratio": None,
@@ -79,6 +90,13 @@ def _load(case, overrides):
             path.write_text(text)
         scene = load_scene(path, list(overrides))
         sim = Simulation(scene, assemble(scene, path))
+    seed = case.get("perturb_seed") or 0
+    if seed:
+        s = sim.state
+        rng = np.random.default_rng(seed)
+        d = float(scene.simulation.particle_spacing)
+        s.x[s.n_boundary:s.n] += PERTURB_AMPLITUDE * d * rng.uniform(
+            -1.0, 1.0, (s.n - s.n_boundary, 3))
     sim.refresh_fields()
     return sim
 
@@ -420,13 +438,14 @@ def build_cases(quick: bool = False) -> list[dict]:
 
 # ----------------------------------------------------------------------------- execution
 def execute(cases: list[dict], workers: int | None = None, scheduler: str | None = None,
-            threads: int = 1, progress=print) -> list[dict]:
+            threads: int = 1, progress=print, perturb_seed: int = 0) -> list[dict]:
     """Run ``cases`` in parallel, one worker process per case at a time; results in case order.
+    Every case starts from the round-off realisation ``perturb_seed`` (0: the lattice).
 
     ``scheduler=None``: a local ``ProcessPoolExecutor`` (spawned processes: Numba's OpenMP
     layer is not fork-safe; a fresh process per case) with ``workers`` processes (default:
     cores // threads). ``scheduler=ADDRESS``: the Dask scheduler there (``dask.distributed``)."""
-    cases = [dict(c, threads=threads,
+    cases = [dict(c, threads=threads, perturb_seed=perturb_seed,
                   scene_toml=c.get("scene_toml") or (SCENES / SCENE_OF[c["study"]]).read_text())
              for c in cases]
     results: dict[int, dict] = {}

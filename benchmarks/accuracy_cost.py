@@ -19,8 +19,12 @@ local cores (``--workers``, default cores // ``--threads``), or the Dask cluster
 ``--scheduler ADDRESS`` (``pip install -e '.[dask]'``; the workers need sphsolid installed).
 Cases run concurrently, one Numba thread each by default: their timings are comparable
 with each other, not with a run that has the machine to itself. ``--repeats N`` runs the
-whole set N times and reports the median time of each case (the errors are deterministic
-at a fixed thread count and are checked to agree). Default: 3 repeats, 1 with ``--quick``.
+whole set N times, repeat k from round-off realisation k - 1 (the first from the lattice as
+built, each later one with the moving particles displaced by at most 1e-9 d, seeded: see
+``accuracy_cases.py``), and reports each case's median time and median error with the
+errors' range. One realisation of a chaotic flow (the tank, the dam break) is a sample, not
+the answer: round-off alone moves the tank's error by about +-20%. Default: 3 repeats, 1
+with ``--quick``.
 
 Writes ``benchmarks/results/accuracy_cost.{md,json,png}`` (the plot needs matplotlib,
 the ``plot`` extra; without it the table and JSON are still written).
@@ -57,16 +61,28 @@ def pareto(points):
 
 
 def combine(runs: list[list[dict]]) -> list[dict]:
-    """Median timing over repeats (case by case); errors must agree between repeats."""
+    """One record per case from its repeats (one realisation each): the median time, and
+    the record of the repeat with the median error (the lower middle one for an even count;
+    its period, steps and the like go with it), with every repeat's error and seed beside.
+    A case is ``ok`` only when every repeat is; otherwise the first failed repeat's record
+    stands, its status naming how many of the repeats failed."""
     out = []
     for reps in zip(*runs):
-        r = dict(reps[0])
-        walls = [x.get("wall_per_sim_s") for x in reps if x.get("status") == "ok"]
+        ok = [x for x in reps if x.get("status") == "ok"]
+        if len(ok) == len(reps):
+            by_error = sorted(ok, key=lambda x: x["error"])
+            r = dict(by_error[(len(by_error) - 1) // 2])
+        else:
+            r = dict(next(x for x in reps if x.get("status") != "ok"))
+            r["status"] = f"{r['status']} ({len(reps) - len(ok)} of {len(reps)} repeats)"
+            r["error"] = None
+        r["perturb_seeds"] = [x.get("perturb_seed", 0) for x in reps]
+        r["error_all"] = [x.get("error") for x in reps]
+        errs = [e for e in r["error_all"] if e is not None]
+        r["error_range"] = [min(errs), max(errs)] if errs else None
+        walls = [x.get("wall_per_sim_s") for x in ok]
         r["wall_per_sim_s_all"] = walls
-        if walls:
-            r["wall_per_sim_s"] = C.median(walls)
-        errs = {x.get("error") for x in reps}
-        r["error_agrees_between_repeats"] = len(errs) == 1
+        r["wall_per_sim_s"] = C.median(walls) if walls else None
         out.append(r)
     return out
 
@@ -123,6 +139,11 @@ def render(res: dict) -> str:
           + ("" if "parts" in res else
              f" on {res['executor']}, {res['threads']} Numba thread(s) per case, cases run "
              f"concurrently; {res['repeats']} repeat(s), median wall time") + ". "
+          + ("Each repeat starts from its own round-off realisation (the lattice, then "
+             "moving particles displaced by at most 1e-9 d, seeded); error = the median "
+             "repeat's, error range = over the repeats. "
+             if res.get("realisations") else "")
+          + 
           f"Wall time is the stepping alone (no first step, no set-up) per simulated second. "
           f"★ = shipped defaults (the paper's operating point); P = on the Pareto front "
           f"(nothing is both faster and more accurate).", ""]
@@ -145,12 +166,16 @@ def render(res: dict) -> str:
                 extra = f"interface shift {r['interface_shift_d']:.2f} d"
             elif r.get("status") != "ok":
                 extra = (r.get("message") or "")[:80]
+            span = r.get("error_range")
+            span = (f"{C._cell(span[0])}–{C._cell(span[1])}"
+                    if span and len(r.get("error_all") or []) > 1 else None)
             rows.append([mark, r["label"], r.get("moving_particles"), r.get("steps"),
-                         r.get("error"), r.get("wall_per_sim_s"), r.get("time_vs_default"),
+                         r.get("error"), span, r.get("wall_per_sim_s"), r.get("time_vs_default"),
                          r.get("error_vs_default"), r.get("max_density_error"), r["status"],
                          extra])
-        L += C.md_table(["", "case", "particles", "steps", "error", "wall s per sim s",
-                         "time vs ★", "error vs ★", "max compression ρ/ρ0 − 1", "status", "note"], rows)
+        L += C.md_table(["", "case", "particles", "steps", "error", "error range",
+                         "wall s per sim s", "time vs ★", "error vs ★",
+                         "max compression ρ/ρ0 − 1", "status", "note"], rows)
         L += [""]
     if res.get("plot"):
         L += [f"Plot: `{res['plot']}`."]
@@ -179,6 +204,10 @@ def plot(res: dict, path: Path) -> str | None:
         for r in ok:
             e = max(r["error"], 1e-6)
             ax.scatter(r["wall_per_sim_s"], e, s=28, color="tab:blue", zorder=3)
+            span = r.get("error_range")
+            if span and len(r.get("error_all") or []) > 1:  # the realisations' range
+                ax.plot([r["wall_per_sim_s"]] * 2, [max(span[0], 1e-6), max(span[1], 1e-6)],
+                        "-", color="tab:blue", lw=1.0, alpha=0.6, zorder=3)
             ax.annotate(r["label"].replace("shipped defaults", "").strip(),
                         (r["wall_per_sim_s"], e), fontsize=7, xytext=(4, 3),
                         textcoords="offset points")
@@ -262,12 +291,13 @@ def main(argv=None) -> int:
         print(f"[accuracy_cost] repeat {rep + 1}/{args.repeats}: {len(cases)} cases on {executor}",
               flush=True)
         runs.append(A.execute(cases, workers=args.workers, scheduler=args.scheduler,
-                              threads=args.threads, progress=lambda s: print(s, flush=True)))
+                              threads=args.threads, progress=lambda s: print(s, flush=True),
+                              perturb_seed=rep))
     results = combine(runs)
     annotate(results)
     res = {"study": "accuracy_cost", "quick": args.quick, "executor": executor,
            "scheduler": args.scheduler, "threads": args.threads, "repeats": args.repeats,
-           "results": results, "machine": C.finish_machine(info)}
+           "realisations": True, "results": results, "machine": C.finish_machine(info)}
     out = Path(args.out) if args.out else C.RESULTS
     return _emit(res, name, out)
 
