@@ -1,0 +1,55 @@
+"""benchmarks/pair_floor.py: the gather-only twins load what they claim (each row's sum of
+the named fields of its neighbours), so their times are those of real loads."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def test_twins_sum_the_fields_of_each_rows_neighbours():
+    sys.path.insert(0, str(BENCH))
+    try:
+        import pair_floor as PF
+    finally:
+        sys.path.remove(str(BENCH))
+    rng = np.random.default_rng(1)
+    n, rows = 50, 20
+    x, v = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    mass, rho, vol, p = (rng.uniform(1, 2, n) for _ in range(4))
+    counts = rng.integers(0, 9, rows)
+    start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    index = rng.integers(0, n, start[-1]).astype(np.int32)
+    out = np.empty(rows)
+    rowsum = lambda f: np.array([f(index[start[q]:start[q + 1]]).sum() for q in range(rows)])  # noqa: E731
+    PF.twin_filter(x, start, index, out)
+    assert np.allclose(out, rowsum(lambda j: x[j].sum(axis=1)), rtol=1e-12, atol=1e-12)
+    PF.twin_density(x, vol, mass, start, index, out)
+    assert np.allclose(out, rowsum(lambda j: x[j].sum(axis=1) + vol[j] + mass[j]),
+                       rtol=1e-12, atol=1e-12)
+    PF.twin_fused(x, v, mass, rho, vol, p, start, index, out)
+    want = rowsum(lambda j: x[j].sum(axis=1) + v[j].sum(axis=1) + mass[j] + rho[j] + vol[j] + p[j])
+    assert np.allclose(out, want, rtol=1e-12, atol=1e-12)
+    assert PF.GATHERS == {"filter": 3, "density": 5, "fused": 10}
+
+
+def test_quick_run_writes_its_table(tmp_path):
+    import json
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        import pair_floor as PF
+    finally:
+        sys.path.remove(str(BENCH))
+    assert PF.main(["--quick", "--scenes", "duck_sink", "--threads", "1", "--repeats", "2",
+                    "--out", str(tmp_path)]) == 0
+    res = json.loads((tmp_path / "pair_floor_quick.json").read_text())
+    b = res["scenes"]["duck_sink"]["by_threads"]["1"]
+    assert set(b["passes"]) == {"neighbors", "density", "pressure_and_artificial_viscosity"}
+    for r in b["passes"].values():
+        assert r["pairs_walked"] > 0 and r["measured_ms"] > 0 and r["twin_ms"] > 0
+    assert b["steps_per_frame"] > 0 and np.isfinite(b["floor_s_per_frame"])
+    assert "duck_sink" in (tmp_path / "pair_floor_quick.md").read_text()
