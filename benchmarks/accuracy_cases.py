@@ -30,11 +30,14 @@ Wall time is the stepping alone, without the first step (it holds Numba's compil
 cache load), divided by the simulated time it covered.
 
 Round-off realisations: a case with ``perturb_seed`` k > 0 starts from its lattice with
+its fluid particles stored in another order (sorted by cell, at random within a cell,
+seeded by k: every neighbour sum then runs in another order, nothing else changes) and
 every moving particle displaced by at most ``PERTURB_AMPLITUDE`` d (uniform, seeded by k);
-k = 0 (or none) is the lattice as built. The flows of the hydrostatic tank and the dam
-break are chaotic enough that one such change moves their error by about +-20% (the tank:
-0.050-0.078 over seven neighbour orderings at one revision), so ``accuracy_cost.py`` runs
-each repeat from its own realisation and reports the median error and its range.
+k = 0 (or none) is the lattice as built. One summation order is one sample: other orders
+moved the tank's error over 0.050-0.078 at one revision (seven neighbour skins), so
+``accuracy_cost.py`` runs each repeat from its own realisation and reports the median error
+and its range. The displacement alone moves much less (the tank: 0.073-0.077 over three
+realisations): the storage order is what samples the round-off.
 """
 from __future__ import annotations
 
@@ -92,13 +95,24 @@ def _load(case, overrides):
         sim = Simulation(scene, assemble(scene, path))
     seed = case.get("perturb_seed") or 0
     if seed:
-        s = sim.state
-        rng = np.random.default_rng(seed)
-        d = float(scene.simulation.particle_spacing)
-        s.x[s.n_boundary:s.n] += PERTURB_AMPLITUDE * d * rng.uniform(
-            -1.0, 1.0, (s.n - s.n_boundary, 3))
+        perturb(sim, seed, float(scene.simulation.particle_spacing))
     sim.refresh_fields()
     return sim
+
+
+def perturb(sim, seed: int, d: float) -> None:
+    """Round-off realisation ``seed`` of a freshly built simulation (the module doc): its
+    fluid particles renumbered by cell, at random within a cell (solids keep their slots:
+    their rest configuration is by index), then every moving particle displaced by at most
+    ``PERTURB_AMPLITUDE`` d."""
+    s = sim.state
+    nb, n = s.n_boundary, s.n
+    rng = np.random.default_rng(seed)
+    slots = nb + np.flatnonzero(s.kind[nb:n] == 0)  # Kind.FLUID
+    if len(slots) > 1:
+        order = np.lexsort((rng.random(len(slots)), sim.cells.cell_keys(s.x[slots])))
+        s.permute(slots, slots[order])
+    s.x[nb:n] += PERTURB_AMPLITUDE * d * rng.uniform(-1.0, 1.0, (n - nb, 3))
 
 
 class Clock:

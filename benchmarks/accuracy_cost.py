@@ -20,7 +20,8 @@ local cores (``--workers``, default cores // ``--threads``), or the Dask cluster
 Cases run concurrently, one Numba thread each by default: their timings are comparable
 with each other, not with a run that has the machine to itself. ``--repeats N`` runs the
 whole set N times, repeat k from round-off realisation k - 1 (the first from the lattice as
-built, each later one with the moving particles displaced by at most 1e-9 d, seeded: see
+built, each later one with its fluid particles stored in another order, so that every
+neighbour sum runs in another order, and displaced by at most 1e-9 d, seeded: see
 ``accuracy_cases.py``), and reports each case's median time and median error with the
 errors' range. One realisation of a chaotic flow (the tank, the dam break) is a sample, not
 the answer: round-off alone moves the tank's error by about +-20%. Default: 3 repeats, 1
@@ -139,9 +140,10 @@ def render(res: dict) -> str:
           + ("" if "parts" in res else
              f" on {res['executor']}, {res['threads']} Numba thread(s) per case, cases run "
              f"concurrently; {res['repeats']} repeat(s), median wall time") + ". "
-          + ("Each repeat starts from its own round-off realisation (the lattice, then "
-             "moving particles displaced by at most 1e-9 d, seeded); error = the median "
-             "repeat's, error range = over the repeats. "
+          + ("Each repeat starts from its own round-off realisation (the lattice as "
+             "built, then, seeded, the fluid particles stored in another order and every "
+             "moving particle displaced by at most 1e-9 d; `accuracy_cases.py`); error = "
+             "the median repeat's, error range = over the repeats. "
              if res.get("realisations") else "")
           + 
           f"Wall time is the stepping alone (no first step, no set-up) per simulated second. "

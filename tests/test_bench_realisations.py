@@ -49,7 +49,9 @@ def test_a_failed_repeat_fails_the_case_and_says_how_many():
     assert r["pareto"] is False and r["time_vs_default"] is None
 
 
-def test_a_perturbed_start_moves_each_moving_particle_by_at_most_1e9_d():
+def test_a_perturbed_start_reorders_the_fluid_and_moves_it_by_at_most_1e9_d():
+    """Realisation k > 0: the same particles (by id), the fluid stored in another order, each
+    moving particle within 1e-9 d of where the lattice put it; the same seed, the same start."""
     A, _ = _modules()
     case = next(c for c in A.build_cases(quick=True) if c["study"] == "hydrostatic")
     # the scene's text in the case, as execute() sends it: the module may be a copy that a
@@ -61,8 +63,17 @@ def test_a_perturbed_start_moves_each_moving_particle_by_at_most_1e9_d():
     lattice = A._load(dict(case, perturb_seed=0), sets).state
     moved = A._load(dict(case, perturb_seed=3), sets).state
     again = A._load(dict(case, perturb_seed=3), sets).state
+    other = A._load(dict(case, perturb_seed=4), sets).state
     nb, n = lattice.n_boundary, lattice.n
-    shift = np.abs(moved.x[:n] - lattice.x[:n])
-    assert np.all(shift[:nb] == 0.0)  # walls stay
-    assert 0.5e-9 * d < shift[nb:].max() <= A.PERTURB_AMPLITUDE * d * (1 + 1e-6)
+    assert np.array_equal(moved.x[:nb], lattice.x[:nb])  # walls stay
+    assert not np.array_equal(moved.id[nb:n], lattice.id[nb:n])  # stored in another order
+    assert not np.array_equal(moved.id[nb:n], other.id[nb:n])  # another seed, another order
+    by_id = lambda st: st.x[nb:n][np.argsort(st.id[nb:n])]  # noqa: E731
+    shift = np.abs(by_id(moved) - by_id(lattice))
+    assert 0.5e-9 * d < shift.max() <= A.PERTURB_AMPLITUDE * d * (1 + 1e-6)
     assert np.array_equal(moved.x[:n], again.x[:n])  # seeded: the same realisation again
+    assert np.array_equal(moved.id[:n], again.id[:n])
+    # the renumbered fluid is still grouped by cell
+    cells = A._load(dict(case, perturb_seed=3), sets).cells
+    keys = cells.cell_keys(moved.x[nb:n])
+    assert np.all(np.diff(keys) >= 0)
