@@ -15,8 +15,9 @@ cost if all its arithmetic (the distance, the square root, the kernel, the force
 free: a floor for this list design on this machine, not a target.
 
 Method: the scene is warmed up as in ``paper_table.py`` (the stream until the tap is
-empty), then at each thread count one frame is advanced (its time per pass and its steps
-per frame) and, with the positions held, each pair pass and its twin are called in
+empty), then at each thread count ``--frames`` frames are advanced (the medians of their
+time per pass, steps per frame and time per frame) and, with the positions held, each pair
+pass and its twin are called in
 alternation ``--repeats`` times (medians). The floor of a step is the frame's measured
 step with each pair pass replaced by its twin; the superset searches (a share of the
 neighbour pass, every few steps) and the other passes stay as measured. The floor per
@@ -95,6 +96,16 @@ def frame_costs(sim) -> dict:
             "ms_per_step": {p: 1e3 * (sim.timers[p] - before[p]) / steps for p in sim.timers}}
 
 
+def frames_costs(sim, frames: int) -> dict:
+    """``frames`` frames, one after another: each frame's record, and their medians."""
+    each = [frame_costs(sim) for _ in range(frames)]
+    return {"wall_s": C.median([f["wall_s"] for f in each]),
+            "steps": C.median([f["steps"] for f in each]),
+            "ms_per_step": {p: C.median([f["ms_per_step"][p] for f in each])
+                            for p in each[0]["ms_per_step"]},
+            "frames": each}
+
+
 def held_costs(sim, repeats: int) -> dict:
     """Each pair pass and its twin at the current positions, alternating: medians [ms]."""
     s = sim.state
@@ -127,7 +138,8 @@ def held_costs(sim, repeats: int) -> dict:
             "pairs": int(start[-1]), "superset_pairs": int(sstart[-1]), "rows": n - nb}
 
 
-def measure(name: str, overrides, threads_list, repeats: int, warmup: str) -> dict:
+def measure(name: str, overrides, threads_list, repeats: int, warmup: str,
+            frames: int = 3) -> dict:
     import numba
 
     sim, _, w_frames, warm_wall = PT.prepare(name, overrides, max(threads_list), warmup)
@@ -139,7 +151,7 @@ def measure(name: str, overrides, threads_list, repeats: int, warmup: str) -> di
            "wall_particles": sim.state.n_boundary, "by_threads": {}}
     for t in threads_list:
         numba.set_num_threads(t)
-        frame = frame_costs(sim)
+        frame = frames_costs(sim, frames)
         held = held_costs(sim, repeats)
         m = held["median_ms"]
         ps = frame["ms_per_step"]
@@ -172,8 +184,9 @@ def measure(name: str, overrides, threads_list, repeats: int, warmup: str) -> di
 
 def render(res: dict) -> str:
     L = ["# Pair loops against a gather-only floor", ""] + C.machine_md(res["machine"]) + [""]
-    L += [f"Warm-up as in `paper_table.py`; then per thread count one frame advanced "
-          f"(time per pass, steps per frame) and, at held positions, each pair pass and "
+    L += [f"Warm-up as in `paper_table.py`; then per thread count {res.get('frames', 1)} "
+          f"frame(s) advanced (medians of their time per pass, steps per frame and time per "
+          f"frame) and, at held positions, each pair pass and "
           f"its gather-only twin called in alternation, medians of {res['repeats']}. "
           f"Twin = the same neighbour lists, the same fields of j loaded, no arithmetic "
           f"(`benchmarks/pair_floor.py`). Floor step = the frame's step with each pair "
@@ -210,6 +223,8 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
     ap.add_argument("--repeats", type=int, default=None, help="calls per pass (default 25)")
     ap.add_argument("--warmup", default=None, help="frames, or auto (default)")
+    ap.add_argument("--frames", type=int, default=3,
+                    help="frames timed per thread count (medians; default 3)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--name", default=None)
     args = ap.parse_args(argv)
@@ -217,10 +232,12 @@ def main(argv=None) -> int:
     overrides = ["simulation.particle_spacing=0.02"] if args.quick else []
     warmup = args.warmup or ("1" if args.quick else "auto")
     info = C.machine_info(max(args.threads))
-    res = {"study": "pair_floor", "quick": args.quick, "repeats": repeats, "scenes": {}}
+    res = {"study": "pair_floor", "quick": args.quick, "repeats": repeats,
+           "frames": args.frames, "scenes": {}}
     for name in args.scenes:
         print(f"[pair_floor] {name}: warm-up ({warmup}) ...", flush=True)
-        res["scenes"][name] = measure(name, overrides, args.threads, repeats, warmup)
+        res["scenes"][name] = measure(name, overrides, args.threads, repeats, warmup,
+                                      args.frames)
     res["machine"] = C.finish_machine(info)
     md = render(res)
     name = args.name or ("pair_floor_quick" if args.quick else "pair_floor")
