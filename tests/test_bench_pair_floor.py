@@ -2,20 +2,13 @@
 the named fields of its neighbours), so their times are those of real loads."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+from _bench import bench_modules
 
 
 def test_twins_sum_the_fields_of_each_rows_neighbours():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import pair_floor as PF
-    finally:
-        sys.path.remove(str(BENCH))
+    (PF,) = bench_modules("pair_floor")
     rng = np.random.default_rng(1)
     n, rows = 50, 20
     x, v = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
@@ -39,11 +32,7 @@ def test_twins_sum_the_fields_of_each_rows_neighbours():
 def test_quick_run_writes_its_table(tmp_path):
     import json
 
-    sys.path.insert(0, str(BENCH))
-    try:
-        import pair_floor as PF
-    finally:
-        sys.path.remove(str(BENCH))
+    (PF,) = bench_modules("pair_floor")
     assert PF.main(["--quick", "--scenes", "duck_sink", "--threads", "1", "--repeats", "2",
                     "--out", str(tmp_path)]) == 0
     res = json.loads((tmp_path / "pair_floor_quick.json").read_text())

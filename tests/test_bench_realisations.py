@@ -2,22 +2,13 @@
 case's error is the median repeat's, with the range beside it."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+from _bench import BENCH, bench_modules
 
 
 def _modules():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import accuracy_cases as A
-        import accuracy_cost as AC
-    finally:
-        sys.path.remove(str(BENCH))
-    return A, AC
+    return bench_modules("accuracy_cases", "accuracy_cost")
 
 
 def _rec(error, wall, status="ok", seed=0, steps=10):
