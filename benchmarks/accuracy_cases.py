@@ -37,7 +37,8 @@ k = 0 (or none) is the lattice as built. One summation order is one sample: othe
 moved the tank's error over 0.050-0.078 at one revision (seven neighbour skins), so
 ``accuracy_cost.py`` runs each repeat from its own realisation and reports the median error
 and its range. The displacement alone moves much less (the tank: 0.073-0.077 over three
-realisations): the storage order is what samples the round-off.
+realisations, against 0.046-0.086 with the reordering too; 2026-12-14): the damped tank
+forgets it, while the storage order changes the rounding of every step.
 """
 from __future__ import annotations
 

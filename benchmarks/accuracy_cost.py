@@ -23,9 +23,9 @@ whole set N times, repeat k from round-off realisation k - 1 (the first from the
 built, each later one with its fluid particles stored in another order, so that every
 neighbour sum runs in another order, and displaced by at most 1e-9 d, seeded: see
 ``accuracy_cases.py``), and reports each case's median time and median error with the
-errors' range. One realisation of a chaotic flow (the tank, the dam break) is a sample, not
-the answer: round-off alone moves the tank's error by about +-20%. Default: 3 repeats, 1
-with ``--quick``.
+errors' range. One realisation of a sensitive case is a sample, not the answer: round-off
+alone moved the tank's error over 0.046-0.086 in three realisations (2026-12-14). Default:
+3 repeats, 1 with ``--quick``.
 
 Writes ``benchmarks/results/accuracy_cost.{md,json,png}`` (the plot needs matplotlib,
 the ``plot`` extra; without it the table and JSON are still written).
@@ -145,8 +145,7 @@ def render(res: dict) -> str:
              "moving particle displaced by at most 1e-9 d; `accuracy_cases.py`); error = "
              "the median repeat's, error range = over the repeats. "
              if res.get("realisations") else "")
-          + 
-          f"Wall time is the stepping alone (no first step, no set-up) per simulated second. "
+          + f"Wall time is the stepping alone (no first step, no set-up) per simulated second. "
           f"★ = shipped defaults (the paper's operating point); P = on the Pareto front "
           f"(nothing is both faster and more accurate).", ""]
     if res["quick"]:
