@@ -111,6 +111,8 @@ def held_costs(sim, repeats: int) -> dict:
     s = sim.state
     nb, n = s.n_boundary, s.n
     nbrs = _pass(sim, "neighbors")
+    dens = _pass(sim, "density")
+    fused = _pass(sim, "pressure_and_artificial_viscosity")
     nbrs.run(sim)  # lists of these positions
     cells = sim.cells
     sstart, sindex = cells._sstart, cells._sindex
@@ -119,10 +121,9 @@ def held_costs(sim, repeats: int) -> dict:
     calls = {
         "neighbors": lambda: nbrs.run(sim),
         "twin_filter": lambda: twin_filter(s.x, sstart, sindex, out),
-        "density": lambda: _pass(sim, "density").run(sim),
+        "density": lambda: dens.run(sim),
         "twin_density": lambda: twin_density(s.x, s.volume, s.mass, start, index, out),
-        "pressure_and_artificial_viscosity":
-            lambda: _pass(sim, "pressure_and_artificial_viscosity").run(sim),
+        "pressure_and_artificial_viscosity": lambda: fused.run(sim),
         "twin_fused": lambda: twin_fused(s.x, s.v, s.mass, s.density, s.volume, s.pressure,
                                          start, index, out),
     }

@@ -3,20 +3,13 @@ both must give the same measurements (the simulation is deterministic at a fixed
 count; only the wall times differ)."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import pytest
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+from _bench import BENCH, bench_modules
 
 
 def _tiny_cases():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import accuracy_cases as A
-    finally:
-        sys.path.remove(str(BENCH))
+    (A,) = bench_modules("accuracy_cases")
     quick = A.build_cases(quick=True)
     # the two cheapest quick cases: the two-fluid pair at d = 4 cm (70 particles, 0.2 s)
     cases = [c for c in quick if c["study"] == "two_fluids"][:2]
@@ -53,11 +46,7 @@ def test_runs_of_different_studies_combine_into_one_table(tmp_path):
     two files is taken from the later one (a rerun of one study replaces it)."""
     import json
 
-    sys.path.insert(0, str(BENCH))
-    try:
-        import accuracy_cost as AC
-    finally:
-        sys.path.remove(str(BENCH))
+    (AC,) = bench_modules("accuracy_cost")
     whole = json.loads((BENCH / "results" / "accuracy_cost_part1.json").read_text())
     studies = sorted({r["study"] for r in whole["results"]})
     assert len(studies) >= 2

@@ -5,20 +5,15 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+from _bench import bench_modules
 
 
 @pytest.fixture(scope="module")
 def C():
-    sys.path.insert(0, str(BENCH))
-    try:
-        import _common
-    finally:
-        sys.path.remove(str(BENCH))
+    (_common,) = bench_modules("_common")
     return _common
 
 

@@ -122,15 +122,9 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
 
 def _diagnostics():
     """``benchmarks/rayleigh_diagnostics.py`` (not a package: imported from its folder)."""
-    import sys
-    from pathlib import Path
+    from _bench import bench_modules
 
-    bench = str(Path(__file__).resolve().parent.parent / "benchmarks")
-    sys.path.insert(0, bench)
-    try:
-        import rayleigh_diagnostics
-    finally:
-        sys.path.remove(bench)
+    (rayleigh_diagnostics,) = bench_modules("rayleigh_diagnostics")
     return rayleigh_diagnostics
 
 
