@@ -78,7 +78,7 @@ class Simulation:
             _compile_patch_kernels()
         self.timers = {p.name: 0.0 for p in self.passes}
         self.cell_order_seconds = 0.0  # not a pass: once per frame, in advance_to
-        self.start = self.index = None
+        self.start = self.index = self.blocks = None
         self.v2 = self.a2 = np.empty(0)
         self.health = np.zeros(0, dtype=np.int8)
         self.clamped = np.zeros(0, dtype=np.int8)

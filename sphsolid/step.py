@@ -74,6 +74,7 @@ class Neighbors(Pass):
 
     def run(self, sim):
         sim.start, sim.index = sim.cells.build(sim.state.x, sim.state.n_boundary)
+        sim.blocks = sim.cells.blocks  # the rows per thread, for the pair loops
 
 
 class Density(Pass):
@@ -85,7 +86,8 @@ class Density(Pass):
     def run(self, sim):
         s = sim.state
         compute_density(self.model, sim.kernels.value, sim.H, s.n_boundary, s.x, s.mass,
-                        s.rest_density, s.volume, sim.start, sim.index, s.density)
+                        s.rest_density, s.volume, sim.start, sim.index, s.density,
+                        sim.blocks)
 
 
 class EquationOfState(Pass):
@@ -210,7 +212,7 @@ class PressureAndArtificialViscosity(Pass):
         pressure_and_viscosity_force(sim.kernels.gradient, sim.H, self.av.alpha, self.av.c,
                                      s.n_boundary, s.x, s.v, s.mass, s.density,
                                      s.rest_density, s.volume, s.pressure, sim.start,
-                                     sim.index, s.force)
+                                     sim.index, s.force, sim.blocks)
 
     def dt_limits(self, sim, v_max, a_max):
         return (tuple(self.pressure.dt_limits(sim, v_max, a_max))

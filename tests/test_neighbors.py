@@ -420,3 +420,83 @@ def test_invalidated_superset_gives_the_lists_of_a_fresh_grid():
     np.testing.assert_array_equal(a[1], b[1])
     bs, bi = brute_force_neighbors(walk[2], H, 100)
     np.testing.assert_array_equal(sorted_rows(*a), bi)
+
+
+# --------------------------------------------------------------------------- rows per thread
+def test_row_blocks_split_rows_into_runs_of_near_equal_pairs():
+    """Blocks are consecutive, cover every row once, and each holds its share of the
+    entries to within one row's length (the boundary nearest to each share)."""
+    from sphsolid.neighbors.cell_list import row_blocks
+    rng = np.random.default_rng(3)
+    lengths = rng.integers(0, 60, 5000)
+    lengths[:2500] *= 2  # a dense first half, as the pool below a jet
+    start = np.concatenate([[0], np.cumsum(lengths)])
+    for nb in (1, 2, 3, 8, 64):
+        b = row_blocks(start, nb)
+        assert b.shape == (nb + 1,) and b[0] == 0 and b[-1] == len(lengths)
+        assert np.all(np.diff(b) >= 0)
+        share = start[-1] / nb
+        per = np.diff(start[b])
+        assert np.abs(per - share).max() <= lengths.max()
+    rows_equal = np.diff(start[[0, 2500, 5000]])  # prange's split: 2:1 here
+    assert rows_equal[0] > 1.8 * rows_equal[1]
+    assert np.abs(np.diff(start[row_blocks(start, 2)]) - start[-1] / 2).max() <= lengths.max()
+    # degenerate lists: no rows, rows without pairs
+    np.testing.assert_array_equal(row_blocks(np.zeros(1, np.int64), 4), [0, 0, 0, 0, 0])
+    np.testing.assert_array_equal(row_blocks(np.zeros(4, np.int64), 2)[[0, -1]], [0, 3])
+
+
+def test_pair_loops_give_the_same_bits_for_any_row_blocks():
+    """Density, the fused pressure + artificial viscosity and the superset filter run
+    ``prange`` over blocks of rows; each row is still summed by one thread in its own
+    order, so the results must be identical bit for bit for every split."""
+    from sphsolid.kernels import CUBIC
+    from sphsolid.neighbors.cell_list import _filter, row_blocks
+    from sphsolid.physics.density import NUMBER_DENSITY, STANDARD, compute_density
+    from sphsolid.physics.pressure_av_fused import pressure_and_viscosity_force
+    rng = np.random.default_rng(11)
+    n, nb, h = 900, 150, 0.1
+    x = rng.uniform(0.0, 1.0, (n, 3))
+    x[nb:nb + 300] *= 0.4  # a dense clump: rows of very unequal length
+    v = rng.normal(0.0, 1.0, (n, 3))
+    mass = rng.uniform(0.5, 2.0, n)
+    rest = rng.choice([1000.0, 5000.0], n)
+    start, index = brute_force_neighbors(x, h, nb)
+    splits = [row_blocks(start, k) for k in (1, 2, 5, 16)]
+    splits.append(np.array([0, 10, 10, 600, n - nb]))  # uneven, with an empty block
+    for model in (NUMBER_DENSITY, STANDARD):
+        out = []
+        for b in splits:
+            rho = np.zeros(n)
+            vol = np.full(n, 1e-3)
+            compute_density(model, CUBIC, h, nb, x, mass, rest, vol, start, index, rho, b)
+            out.append((rho, vol))
+        for rho, vol in out[1:]:
+            assert np.array_equal(rho, out[0][0]) and np.array_equal(vol, out[0][1])
+        assert np.all(out[0][0][nb:] > 0.0)
+    rho = rng.uniform(900.0, 1100.0, n)
+    vol = mass / rho
+    p = rng.normal(0.0, 1e4, n)
+    forces = []
+    for b in splits:
+        f = np.zeros((n, 3))
+        pressure_and_viscosity_force(CUBIC, h, 0.3, 20.0, nb, x, v, mass, rho, rest, vol, p,
+                                     start, index, f, b)
+        forces.append(f)
+    assert np.abs(forces[0]).max() > 0.0
+    for f in forces[1:]:
+        assert np.array_equal(f, forces[0])
+    # the filter: the superset of radius 1.5 h filtered to h, rows kept in place
+    sstart, sindex = brute_force_neighbors(x, 1.5 * h, nb)
+    kept = []
+    for k in (1, 2, 7):
+        counts = np.zeros(n - nb, np.int64)
+        rows = np.zeros(sindex.shape[0], np.int32)
+        _filter(x, nb, h * h, sstart, sindex.astype(np.int32), row_blocks(sstart, k), counts,
+                rows)
+        kept.append(np.concatenate([rows[sstart[q]:sstart[q] + counts[q]]
+                                    for q in range(n - nb)]))
+        np.testing.assert_array_equal(counts, np.diff(start))
+    for r in kept[1:]:
+        np.testing.assert_array_equal(r, kept[0])
+    np.testing.assert_array_equal(kept[0], index)

@@ -47,8 +47,53 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
+
+
+def row_blocks(start: np.ndarray, nblocks: int | None = None) -> np.ndarray:
+    """Bounds of ``nblocks`` runs of consecutive rows of the CSR ``start`` that hold near
+    equal numbers of entries: block b is rows ``blocks[b]:blocks[b + 1]`` (some may be
+    empty). Default: one block per Numba thread.
+
+    The pair loops run ``prange`` over these blocks instead of over the rows. Numba's
+    ``prange`` hands each thread an equal share of the *rows*, and rows in cell order are
+    not equal: on duck_stream restored at t = 2.5 s the first half of the rows (the pool,
+    the duck) holds 112,477 pairs and the second (the jet, the splashes) 85,187, so the
+    second thread idled for a quarter of each pair pass. Each row's sum is made as before,
+    by one thread in its own order, so the results are the same bit for bit for any block
+    count (``tests/test_neighbors.py``)."""
+    if nblocks is None:
+        nblocks = numba.get_num_threads()
+    out = np.empty(max(int(nblocks), 1) + 1, dtype=np.int64)
+    _row_blocks(start, out)
+    return out
+
+
+@njit(cache=True)
+def _row_blocks(start, out):
+    """``out[b]`` = the row boundary nearest to b / B of the entries (B = the block count
+    ``out.shape[0] - 1``), non-decreasing; ``out[0] = 0``, ``out[B]`` = the row count."""
+    m = start.shape[0] - 1
+    nblocks = out.shape[0] - 1
+    first = start[0]
+    total = start[m] - first
+    out[0] = 0
+    out[nblocks] = m
+    for b in range(1, nblocks):
+        target = first + (b * total) // nblocks
+        lo = out[b - 1]  # targets rise: search from the last bound
+        hi = m
+        while lo < hi:  # the first row r in [lo, m] with start[r] >= target
+            mid = (lo + hi) // 2
+            if start[mid] < target:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo > out[b - 1] and target - start[lo - 1] < start[lo] - target:
+            lo -= 1  # the boundary before is nearer
+        out[b] = lo
 
 
 @njit(cache=True)
@@ -147,31 +192,34 @@ def _fill_capped(xs, first, R2, dims, reach, cell, cell_start, order, qorder, ca
 
 
 @njit(cache=True, parallel=True)
-def _filter(x, first, H2, sstart, sindex, counts, rows):
-    """Pairs of the superset closer than H: query q's go to rows[sstart[q]:], in order."""
-    for q in prange(sstart.shape[0] - 1):
-        i = q + first
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
-        c = sstart[q]
-        for k in range(sstart[q], sstart[q + 1]):
-            j = np.uint32(sindex[k])  # unsigned: see kernels.py
-            ex = xi - x[j, 0]
-            ey = yi - x[j, 1]
-            ez = zi - x[j, 2]
-            rows[c] = j  # branch-free: written always, kept only if the pair is close
-            c += ex * ex + ey * ey + ez * ez < H2
-        counts[q] = c - sstart[q]
+def _filter(x, first, H2, sstart, sindex, blocks, counts, rows):
+    """Pairs of the superset closer than H: query q's go to rows[sstart[q]:], in order.
+    ``blocks``: :func:`row_blocks` of ``sstart``."""
+    for b in prange(blocks.shape[0] - 1):
+        for q in range(blocks[b], blocks[b + 1]):
+            i = q + first
+            xi = x[i, 0]
+            yi = x[i, 1]
+            zi = x[i, 2]
+            c = sstart[q]
+            for k in range(sstart[q], sstart[q + 1]):
+                j = np.uint32(sindex[k])  # unsigned: see kernels.py
+                ex = xi - x[j, 0]
+                ey = yi - x[j, 1]
+                ez = zi - x[j, 2]
+                rows[c] = j  # branch-free: written always, kept only if the pair is close
+                c += ex * ex + ey * ey + ez * ez < H2
+            counts[q] = c - sstart[q]
 
 
 @njit(cache=True, parallel=True)
-def _compact_from(rows, sstart, start, index):
-    for q in prange(start.shape[0] - 1):
-        a = start[q]
-        b = sstart[q]
-        for k in range(start[q + 1] - a):
-            index[a + k] = rows[b + k]
+def _compact_from(rows, sstart, start, blocks, index):
+    for b in prange(blocks.shape[0] - 1):
+        for q in range(blocks[b], blocks[b + 1]):
+            a = start[q]
+            c = sstart[q]
+            for k in range(start[q + 1] - a):
+                index[a + k] = rows[c + k]
 
 
 @njit(cache=True)
@@ -284,21 +332,23 @@ def _patched_counts(first, flist, nf, counts, fcounts, estart, total):
 
 
 @njit(cache=True, parallel=True)
-def _compact_patched(frows, sstart, counts, estart, extra, fpos, rows, cap, start, index):
-    for q in prange(start.shape[0] - 1):
-        a = start[q]
-        t = fpos[q]
-        if t >= 0:
-            for k in range(start[q + 1] - a):
-                index[a + k] = rows[t * cap + k]
-        else:
-            b = sstart[q]
-            nq = counts[q]
-            for k in range(nq):
-                index[a + k] = frows[b + k]
-            e = estart[q]
-            for k in range(estart[q + 1] - e):
-                index[a + nq + k] = extra[e + k]
+def _compact_patched(frows, sstart, counts, estart, extra, fpos, rows, cap, start, blocks,
+                     index):
+    for b in prange(blocks.shape[0] - 1):
+        for q in range(blocks[b], blocks[b + 1]):
+            a = start[q]
+            t = fpos[q]
+            if t >= 0:
+                for k in range(start[q + 1] - a):
+                    index[a + k] = rows[t * cap + k]
+            else:
+                c = sstart[q]
+                nq = counts[q]
+                for k in range(nq):
+                    index[a + k] = frows[c + k]
+                e = estart[q]
+                for k in range(estart[q + 1] - e):
+                    index[a + nq + k] = extra[e + k]
 
 
 @njit(cache=True, parallel=True)
@@ -350,6 +400,9 @@ class CellList:
         self._counts = np.empty(0, dtype=np.int64)
         self.start = np.zeros(1, dtype=np.int64)
         self.index = np.empty(0, dtype=np.int32)
+        # the last lists' rows in one block per Numba thread, of near-equal pair counts
+        # (row_blocks), for the pair loops
+        self.blocks = row_blocks(self.start)
         self._rows = np.empty(0, dtype=np.int32)
         # row capacity per query: a lattice has 4/3 pi (H/cell)^3-ish neighbours; start at
         # twice a lattice's count at spacing H/2 and widen on demand
@@ -361,6 +414,7 @@ class CellList:
         self._sstart = np.zeros(1, dtype=np.int64)
         self._sindex = np.empty(0, dtype=np.int32)
         self._frows = np.empty(0, dtype=np.int32)
+        self._sblocks = None  # row_blocks of the superset
         # the particles that moved more than skin / 2 since the superset (``_patch``)
         self._fast = np.zeros(0, dtype=np.int8)
         self._flist = np.empty(0, dtype=np.int64)
@@ -409,6 +463,7 @@ class CellList:
                 self._sindex = np.empty(int(sindex.shape[0] * 1.25) + 16, dtype=np.int32)
             self._sindex[:sindex.shape[0]] = sindex
             self._x_build = x.copy()
+            self._sblocks = None
             self._R2_build = self.R * self.R  # as _search squares it
             self._first_build = first
         total_s = int(self._sstart[-1])
@@ -419,14 +474,24 @@ class CellList:
             self.start = np.zeros(m + 1, dtype=np.int64)
         H2 = self.H * self.H
         if nf == 0:
-            _filter(x, first, H2, self._sstart, self._sindex, self._counts, self._frows)
+            _filter(x, first, H2, self._sstart, self._sindex, self._superset_blocks(),
+                    self._counts, self._frows)
             np.cumsum(self._counts, out=self.start[1:])
             total = int(self.start[-1])
             if self.index.shape[0] < total:
                 self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-            _compact_from(self._frows, self._sstart, self.start, self.index)
+            self.blocks = row_blocks(self.start)
+            _compact_from(self._frows, self._sstart, self.start, self.blocks, self.index)
             return self.start, self.index[:total]
         return self._patch(x, first, nf)
+
+    def _superset_blocks(self) -> np.ndarray:
+        """:func:`row_blocks` of the superset, kept until the next search or a change of
+        the thread count."""
+        threads = numba.get_num_threads()
+        if self._sblocks is None or self._sblocks.shape[0] != threads + 1:
+            self._sblocks = row_blocks(self._sstart, threads)
+        return self._sblocks
 
     def _patch(self, x: np.ndarray, first: int, nf: int):
         """Lists from the superset for the slow particles and fresh rows for the ``nf`` fast
@@ -437,7 +502,8 @@ class CellList:
         fast, flist = self._fast, self._flist
         # every row filtered as usual: a slow row keeps its fast neighbours that the
         # superset holds; the fast rows are replaced below
-        _filter(x, first, H2, self._sstart, self._sindex, self._counts, self._frows)
+        _filter(x, first, H2, self._sstart, self._sindex, self._superset_blocks(),
+                self._counts, self._frows)
         fcounts = np.empty(nf, dtype=np.int64)
         while True:
             if self._prows.shape[0] < nf * self.cap:
@@ -461,8 +527,9 @@ class CellList:
         fpos = np.full(m, -1, dtype=np.int64)
         rows_of = np.flatnonzero(flist[:nf] >= first)
         fpos[flist[rows_of] - first] = rows_of
+        self.blocks = row_blocks(self.start)
         _compact_patched(self._frows, self._sstart, self._counts, estart, extra, fpos,
-                         self._prows, self.cap, self.start, self.index)
+                         self._prows, self.cap, self.start, self.blocks, self.index)
         return self.start, self.index[:total]
 
     def _search(self, x: np.ndarray, first: int, radius: float):
@@ -499,4 +566,5 @@ class CellList:
         if self.index.shape[0] < total:
             self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
         _compact(self._rows, self.cap, self._order, self.start, self.index)
+        self.blocks = row_blocks(self.start)
         return self.start, self.index[:total]

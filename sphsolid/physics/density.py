@@ -18,41 +18,53 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, w
+from ..neighbors.cell_list import row_blocks
 
 NUMBER_DENSITY = 0
 STANDARD = 1
 DENSITY_MODELS = {"number_density": NUMBER_DENSITY, "standard": STANDARD}
 
 
+def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, index, density,
+                    blocks=None):
+    """Density of every moving particle ``i >= nb``; updates ``volume[i] = m_i / rho_i``.
+    ``blocks``: the rows per thread (``neighbors.row_blocks(start)``, made here if not
+    given); the results do not depend on them."""
+    if blocks is None:
+        blocks = row_blocks(start)
+    _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index, blocks,
+                  density)
+
+
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, index, density):
-    """Density of every moving particle ``i >= nb``; updates ``volume[i] = m_i / rho_i``."""
-    n = x.shape[0]
+def _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index, blocks,
+                  density):
     standard = model != NUMBER_DENSITY
-    for q in prange(n - nb):
-        i = nb + q
-        s_dyn = 0.0
-        s_wall = 0.0
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
-        for k in range(start[q], start[q + 1]):
-            j = np.uint32(index[k])  # unsigned: see kernels.py
-            ex = xi - x[j, 0]
-            ey = yi - x[j, 1]
-            ez = zi - x[j, 2]
-            wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
-            # selects on loads made for every pair, not branches: the loop then vectorizes
-            # (SIMD gathers, kernels.PAIR_FASTMATH); every j is a valid index
-            wall = j < nb
-            vj = volume[j]
-            mj = mass[j]
-            s_wall += vj * wij if wall else 0.0
-            dyn = mj * wij if standard else wij
-            s_dyn += 0.0 if wall else dyn
-        if model == NUMBER_DENSITY:
-            rho = mass[i] * s_dyn + rest_density[i] * s_wall  # Eq. (5) + walls
-        else:
-            rho = s_dyn + rest_density[i] * s_wall  # Eq. (1) + walls
-        density[i] = rho
-        volume[i] = mass[i] / rho
+    for b in prange(blocks.shape[0] - 1):
+        for q in range(blocks[b], blocks[b + 1]):
+            i = nb + q
+            s_dyn = 0.0
+            s_wall = 0.0
+            xi = x[i, 0]
+            yi = x[i, 1]
+            zi = x[i, 2]
+            for k in range(start[q], start[q + 1]):
+                j = np.uint32(index[k])  # unsigned: see kernels.py
+                ex = xi - x[j, 0]
+                ey = yi - x[j, 1]
+                ez = zi - x[j, 2]
+                wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
+                # selects on loads made for every pair, not branches: the loop then vectorizes
+                # (SIMD gathers, kernels.PAIR_FASTMATH); every j is a valid index
+                wall = j < nb
+                vj = volume[j]
+                mj = mass[j]
+                s_wall += vj * wij if wall else 0.0
+                dyn = mj * wij if standard else wij
+                s_dyn += 0.0 if wall else dyn
+            if model == NUMBER_DENSITY:
+                rho = mass[i] * s_dyn + rest_density[i] * s_wall  # Eq. (5) + walls
+            else:
+                rho = s_dyn + rest_density[i] * s_wall  # Eq. (1) + walls
+            density[i] = rho
+            volume[i] = mass[i] / rho

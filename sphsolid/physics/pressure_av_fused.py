@@ -18,81 +18,93 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import _R_EPS, PAIR_FASTMATH, dw
+from ..neighbors.cell_list import row_blocks
 from .boundary_akinci2012 import neighbour_velocity
 
 
-@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
-                                 volume, pressure, start, index, force):
-    n = x.shape[0]
+                                 volume, pressure, start, index, force, blocks=None):
+    """Adds both forces of every moving particle ``i >= nb`` to ``force``. ``blocks``: the
+    rows per thread (``neighbors.row_blocks(start)``, made here if not given); the results
+    do not depend on them."""
+    if blocks is None:
+        blocks = row_blocks(start)
+    _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume, pressure,
+                start, index, blocks, force)
+
+
+@njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
+def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume, pressure,
+                start, index, blocks, force):
     h = 0.5 * H
     eps = 0.01 * h * h
     nu0 = 2.0 * alpha * h * c
-    for q in prange(n - nb):
-        i = nb + q
-        px = 0.0
-        py = 0.0
-        pz = 0.0
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        pi = pressure[i]
-        # particle i's fields as scalars: the vectorized loop then holds them in registers
-        # (measured 12% faster than reading them in the loop)
-        xi = x[i, 0]
-        yi = x[i, 1]
-        zi = x[i, 2]
-        vi0 = v[i, 0]
-        vi1 = v[i, 1]
-        vi2 = v[i, 2]
-        rhoi = density[i]
-        rho0i = rest_density[i]
-        for k in range(start[q], start[q + 1]):
-            j = np.uint32(index[k])  # unsigned: see kernels.py
-            ex = xi - x[j, 0]
-            ey = yi - x[j, 1]
-            ez = zi - x[j, 2]
-            r2 = ex * ex + ey * ey + ez * ez
-            # the pair terms of pressure_pair, approach and viscosity_pair, and
-            # kernels.grad_factor, written out here with each neighbour field loaded once
-            # and i itself (r = 0) given g = 0 by selects: called through those helpers
-            # this loop ran 10% slower (2.26 against 2.03 ms on duck_stream restored at
-            # t = 2.5 s, 1 thread), with the same sums to 4e-16. ``tests/test_pressure.py``
-            # holds it to the two passes.
-            r = math.sqrt(r2)
-            near = r < _R_EPS * H
-            d = dw(kid, r, H)
-            wall = j < nb
-            mj = mass[j]
-            rhoj = density[j]
-            vj = volume[j]
-            mj = rho0i * vj if wall else mj  # a wall weighs rho0_i V_b, has rho0_i
-            rhoj = rho0i if wall else rhoj
-            a = rhoi + rhoj
-            b = r2 + eps
-            g = d / (H if near else r)
-            g = 0.0 if near else g
-            pj = pressure[j]
-            pj = pi if wall else pj  # wall: mirrored pressure P_b = P_i
-            sp = vj * (pi + pj) * g
-            px += sp * ex
-            py += sp * ey
-            pz += sp * ez
-            wx, wy, wz = neighbour_velocity(j, nb, v)  # a wall is at rest
-            vx = (vi0 - wx) * ex + (vi1 - wy) * ey + (vi2 - wz) * ez
-            sv = mj * (-(nu0 / a) * vx / b) * g  # m_j Pi_ij grad_factor
-            sv = 0.0 if near else sv
-            # receding pairs (vx >= 0) get weight 0 by a select, not a branch that goes
-            # either way (15% faster, same sums)
-            sv = sv if vx < 0.0 else 0.0
-            ax += sv * ex
-            ay += sv * ey
-            az += sv * ez
-        vi = volume[i]
-        force[i, 0] -= vi * px
-        force[i, 1] -= vi * py
-        force[i, 2] -= vi * pz
-        mi = mass[i]
-        force[i, 0] -= mi * ax
-        force[i, 1] -= mi * ay
-        force[i, 2] -= mi * az
+    for b in prange(blocks.shape[0] - 1):
+        for q in range(blocks[b], blocks[b + 1]):
+            i = nb + q
+            px = 0.0
+            py = 0.0
+            pz = 0.0
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            pi = pressure[i]
+            # particle i's fields as scalars: the vectorized loop then holds them in registers
+            # (measured 12% faster than reading them in the loop)
+            xi = x[i, 0]
+            yi = x[i, 1]
+            zi = x[i, 2]
+            vi0 = v[i, 0]
+            vi1 = v[i, 1]
+            vi2 = v[i, 2]
+            rhoi = density[i]
+            rho0i = rest_density[i]
+            for k in range(start[q], start[q + 1]):
+                j = np.uint32(index[k])  # unsigned: see kernels.py
+                ex = xi - x[j, 0]
+                ey = yi - x[j, 1]
+                ez = zi - x[j, 2]
+                r2 = ex * ex + ey * ey + ez * ez
+                # the pair terms of pressure_pair, approach and viscosity_pair, and
+                # kernels.grad_factor, written out here with each neighbour field loaded once
+                # and i itself (r = 0) given g = 0 by selects: called through those helpers
+                # this loop ran 10% slower (2.26 against 2.03 ms on duck_stream restored at
+                # t = 2.5 s, 1 thread), with the same sums to 4e-16. ``tests/test_pressure.py``
+                # holds it to the two passes.
+                r = math.sqrt(r2)
+                near = r < _R_EPS * H
+                d = dw(kid, r, H)
+                wall = j < nb
+                mj = mass[j]
+                rhoj = density[j]
+                vj = volume[j]
+                mj = rho0i * vj if wall else mj  # a wall weighs rho0_i V_b, has rho0_i
+                rhoj = rho0i if wall else rhoj
+                a = rhoi + rhoj
+                b = r2 + eps
+                g = d / (H if near else r)
+                g = 0.0 if near else g
+                pj = pressure[j]
+                pj = pi if wall else pj  # wall: mirrored pressure P_b = P_i
+                sp = vj * (pi + pj) * g
+                px += sp * ex
+                py += sp * ey
+                pz += sp * ez
+                wx, wy, wz = neighbour_velocity(j, nb, v)  # a wall is at rest
+                vx = (vi0 - wx) * ex + (vi1 - wy) * ey + (vi2 - wz) * ez
+                sv = mj * (-(nu0 / a) * vx / b) * g  # m_j Pi_ij grad_factor
+                sv = 0.0 if near else sv
+                # receding pairs (vx >= 0) get weight 0 by a select, not a branch that goes
+                # either way (15% faster, same sums)
+                sv = sv if vx < 0.0 else 0.0
+                ax += sv * ex
+                ay += sv * ey
+                az += sv * ez
+            vi = volume[i]
+            force[i, 0] -= vi * px
+            force[i, 1] -= vi * py
+            force[i, 2] -= vi * pz
+            mi = mass[i]
+            force[i, 0] -= mi * ax
+            force[i, 1] -= mi * ay
+            force[i, 2] -= mi * az
