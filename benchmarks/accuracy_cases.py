@@ -25,6 +25,13 @@ Studies (the reference each one is measured against):
   Euler-Bernoulli, (1.8751/L)^2 t sqrt(E / (12 rho)) (tests/test_validation_solids.py).
 * ``droplet``: ``scenes/droplet.toml``; the l = 2 oscillation period against Rayleigh,
   2 pi / sqrt(8 sigma / (rho R^3)).
+* ``curvature``: ``scenes/droplet.toml`` made a sphere of R = 1 cm with a viscosity of
+  1e-4 m^2/s, as in tests/test_validation_surface_tension.py: the drop relaxes from its
+  lattice for 0.4 s, then the case's own surface-tension model computes the curvature on
+  those particles. Error: |mean kappa_i r_i / 2 - 1| over the particles that have a normal
+  (r_i: the distance from the centre, the radius of the sphere through i). Beside it, the
+  mean kappa / (2 / R) and the Young-Laplace jump: the mean pressure within R/2 of the
+  centre over the last third of the run against 2 sigma / R.
 
 Wall time is the stepping alone, without the first step (it holds Numba's compilation or
 cache load), divided by the simulated time it covered.
@@ -73,12 +80,13 @@ DEFAULTS = {"speed_factor": 10.0, "kernel": "cubic", "support_ratio": None,
 # ----------------------------------------------------------------------------- helpers
 SCENE_OF = {"hydrostatic": "hydrostatic_tank.toml", "dam_break": "dam_break.toml",
             "two_fluids": "two_fluids.toml", "cantilever": "elastic_plate.toml",
-            "droplet": "droplet.toml"}
+            "droplet": "droplet.toml", "curvature": "droplet.toml"}
 
 
-def _load(case, overrides):
-    """The case's scene with ``overrides``. The scene's text travels in the case
-    (``scene_toml``, filled in by :func:`execute`), so a remote worker needs no checkout."""
+def _load(case, overrides, edit=None):
+    """The case's scene with ``overrides`` (then ``edit(scene)``, if given). The scene's text
+    travels in the case (``scene_toml``, filled in by :func:`execute`), so a remote worker
+    needs no checkout."""
     import tempfile
 
     from sphsolid.assemble import assemble
@@ -93,6 +101,8 @@ def _load(case, overrides):
             path = Path(tmp) / name
             path.write_text(text)
         scene = load_scene(path, list(overrides))
+        if edit is not None:
+            scene = edit(scene)
         sim = Simulation(scene, assemble(scene, path))
     seed = case.get("perturb_seed") or 0
     if seed:
@@ -326,8 +336,71 @@ def run_droplet(case) -> dict:
             "reference_period_s": T_r, "crossings": n, "radius_m": R, **clock.record()}
 
 
+#: the static drop of the curvature study (tests/test_validation_surface_tension.py)
+DROP_RADIUS = 0.01
+DROP_VISCOSITY = 1e-4  # m^2/s: Ohnesorge number 0.12, settles within the run
+DROP_RELAX = 0.4  # s
+
+
+def surface_curvature(sim):
+    """Each particle's curvature kappa [1/m] from the surface-tension passes at the
+    current positions (0 where a particle has no normal)."""
+    sim.refresh_fields()
+    for p in sim.passes:
+        if p.name in ("body_force", "surface_normal", "surface_curvature", "surface_tension"):
+            p.run(sim)
+    st = next(p for p in sim.passes if p.name in ("surface_normal", "surface_tension"))
+    # the paper model's normal pass holds kappa in its fifth field, Mueller's in its second
+    return st.buf.views(sim.state)[4 if st.name == "surface_normal" else 1]
+
+
+def run_curvature(case) -> dict:
+    import dataclasses
+
+    q = case["quick"]
+    sets = list(case["overrides"]) + [f"materials[0].kinematic_viscosity={DROP_VISCOSITY}"]
+    if case.get("d"):
+        sets.append(f"simulation.particle_spacing={case['d']}")
+    R = DROP_RADIUS
+
+    def sphere(scene):
+        body = dataclasses.replace(scene.bodies[0], shape="sphere", semi_axes=None, radius=R)
+        return dataclasses.replace(scene, bodies=(body,))
+
+    sim = _load(case, sets, edit=sphere)
+    sigma = sim.scene.materials[0].surface_tension
+    exact = 2.0 * sigma / R
+    t_end = 0.1 if q else DROP_RELAX
+    clock = Clock(sim)
+    s = sim.state
+    inner = []
+    k = 0
+    while sim.t < t_end - 1e-12:
+        k += 1
+        clock.to(min(round(k * 0.02, 9), t_end))
+        x = s.x[s.moving]
+        r = np.linalg.norm(x - np.median(x, axis=0), axis=1)
+        if sim.t > 2.0 * t_end / 3.0:
+            inner.append(float(s.pressure[s.moving][r < R / 2].mean()))
+        clock.sample_density_error()
+    kappa = surface_curvature(sim)[s.moving]
+    x = s.x[s.moving]
+    r = np.linalg.norm(x - np.median(x, axis=0), axis=1)
+    sel = (kappa != 0.0) & (r < 1.5 * R)
+    if not sel.any():
+        return {"error": None, "error_name": "|mean kappa_i r_i / 2 - 1|", **clock.record()}
+    d = float(sim.scene.simulation.particle_spacing)
+    R_eff = (np.sum(r < 1.5 * R) * d ** 3 * 3.0 / (4.0 * np.pi)) ** (1.0 / 3.0)
+    local = float(np.mean(kappa[sel] * r[sel] / 2.0))
+    jump = float(np.mean(inner)) / exact - 1.0 if inner else None
+    return {"error": abs(local - 1.0), "error_name": "|mean kappa_i r_i / 2 - 1|",
+            "kappa_r_over_2": local, "kappa_over_2_R": float(np.mean(kappa[sel]) * R_eff / 2.0),
+            "laplace_jump_error": jump, "surface_particles": int(sel.sum()), **clock.record()}
+
+
 RUNNERS = {"hydrostatic": run_hydrostatic, "dam_break": run_dam_break,
-           "two_fluids": run_two_fluids, "cantilever": run_cantilever, "droplet": run_droplet}
+           "two_fluids": run_two_fluids, "cantilever": run_cantilever, "droplet": run_droplet,
+           "curvature": run_curvature}
 
 
 def run_case(case: dict) -> dict:
@@ -446,6 +519,19 @@ def build_cases(quick: bool = False) -> list[dict]:
             if c0 is None or abs(c - c0) > 1e-9:
                 C.append(_case("droplet", "speed_of_sound", c, d0,
                                [f"physics.pressure.speed_of_sound={c}"], Q))
+    # curvature of the relaxed static drop (shipped: R/d = 10, support 2.5 d)
+    d0 = 0.002 if Q else None
+    C.append(_case("curvature", "defaults", None, d0, quick=Q, default=True))
+    C.append(_case("curvature", "surface_tension", "mueller2003", d0,
+                   ['physics.surface_tension.model="mueller2003"'], Q))
+    if not Q:
+        for d in (0.0016667, 0.00125):
+            C.append(_case("curvature", "particle_spacing", d, d, quick=Q,
+                           label=f"particle_spacing=R/{0.01 / d:.0f}"))
+        C.append(_case("curvature", "support_ratio", 2.0, d0,
+                       ["simulation.support_ratio=2.0"], Q))
+        C.append(_case("curvature", "support_ratio", 3.0, d0,
+                       ["simulation.support_ratio=3.0"], Q))
     for i, c in enumerate(C):
         c["id"] = i
     return C

@@ -10,7 +10,8 @@ spacing, kernel (cubic vs mueller2003), ``support_ratio``, density model (number
 vs standard) and surface-tension model (paper_eq10 vs mueller2003). Each case is measured
 against an analytic or experimental reference (hydrostatic pressure, Martin & Moyce dam-break
 front, the two-fluid interface at rest, the cantilever's Euler-Bernoulli period, the
-droplet's Rayleigh period; see ``accuracy_cases.py``) and timed as wall seconds per
+droplet's Rayleigh period, the curvature of a relaxed static drop; see
+``accuracy_cases.py``) and timed as wall seconds per
 simulated second. The shipped defaults are the paper's operating point; every sweep
 includes them.
 
@@ -47,6 +48,7 @@ STUDY_TITLES = {
     "two_fluids": "Two fluids 1:10 at rest: spurious rms speed",
     "cantilever": "Cantilever: period vs Euler-Bernoulli",
     "droplet": "Droplet: period vs Rayleigh",
+    "curvature": "Static drop: curvature vs 1/r",
 }
 
 
@@ -165,6 +167,11 @@ def render(res: dict) -> str:
                 extra = f"T = {r['period_s']:.4g} s vs {r['reference_period_s']:.4g} s"
             elif study == "two_fluids" and r.get("interface_shift_d") is not None:
                 extra = f"interface shift {r['interface_shift_d']:.2f} d"
+            elif study == "curvature" and r.get("kappa_r_over_2") is not None:
+                jump = r.get("laplace_jump_error")
+                extra = (f"mean κ r/2 = {r['kappa_r_over_2']:.3f}, κ/(2/R) = "
+                         f"{r['kappa_over_2_R']:.3f}"
+                         + (f", Young–Laplace {jump:+.1%}" if jump is not None else ""))
             elif r.get("status") != "ok":
                 extra = (r.get("message") or "")[:80]
             span = r.get("error_range")

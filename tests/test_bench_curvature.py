@@ -1,0 +1,28 @@
+"""The curvature study of benchmarks/accuracy_cost.py (``accuracy_cases.run_curvature``):
+a static drop relaxed from its lattice, then each model's curvature on its particles.
+
+Its quick cases (R/d = 5, 0.1 s of relaxation, a few seconds each) must already show what
+the slow validation test (tests/test_validation_surface_tension.py, R/d = 6 and 10) shows:
+the paper's curvature is near 1/r on every surface particle, the classic colour-field
+model's is several times too large. Measured at git aa9cf5e+: paper mean kappa r / 2 =
+1.068, Mueller 3.119; the paper's Young-Laplace jump +5.1%."""
+from __future__ import annotations
+
+import math
+
+from _bench import bench_modules
+
+
+def test_quick_curvature_cases_measure_the_paper_model_near_one_over_r():
+    (A,) = bench_modules("accuracy_cases")
+    cases = [c for c in A.build_cases(quick=True) if c["study"] == "curvature"]
+    assert [c["label"] for c in cases] == ["shipped defaults", "surface_tension=mueller2003"]
+    paper, mueller = (A.run_case(dict(c, threads=1)) for c in cases)
+    for r in (paper, mueller):
+        assert r["status"] == "ok", r.get("message")
+        assert r["surface_particles"] > 100
+        assert math.isfinite(r["laplace_jump_error"])
+        assert abs(r["error"] - abs(r["kappa_r_over_2"] - 1.0)) < 1e-15
+    assert paper["error"] < 0.25  # the validation test's bound at R/d = 6 and 10
+    assert abs(paper["laplace_jump_error"]) < 0.25  # Young-Laplace, the same bound
+    assert mueller["error"] > 3.0 * paper["error"]
