@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from numba import njit, prange
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 SCENES = ROOT / "scenes"
@@ -66,6 +68,72 @@ def git_revision() -> str | None:
         return None
 
 
+# ----------------------------------------------------------------------------- speed probe
+#: the probe's workload: a jittered simple cubic lattice of PROBE_SIDE^3 points, spacing 1,
+#: support 2, and a density-like sum over each point's neighbours (gathers, a square root,
+#: the cubic kernel): 379,574 pairs, the shape of a pair pass
+PROBE_SIDE = 24
+_PROBE = {}
+
+
+@njit(cache=True, parallel=True)
+def _probe_kernel(x, start, index, out):
+    H = 2.0
+    k = 8.0 / (math.pi * H ** 3)
+    for i in prange(x.shape[0]):
+        s = 0.0
+        for m in range(start[i], start[i + 1]):
+            j = index[m]
+            ex = x[i, 0] - x[j, 0]
+            ey = x[i, 1] - x[j, 1]
+            ez = x[i, 2] - x[j, 2]
+            q = math.sqrt(ex * ex + ey * ey + ez * ez) / H
+            t = 1.0 - q
+            s += k * (6.0 * q ** 3 - 6.0 * q * q + 1.0) if q <= 0.5 else 2.0 * k * t ** 3
+        out[i] = s
+
+
+def _probe_args():
+    if not _PROBE:
+        import numpy as np
+
+        from sphsolid.neighbors import CellList
+
+        rng = np.random.default_rng(0)
+        n = PROBE_SIDE
+        g = np.stack(np.meshgrid(*(np.arange(n, dtype=np.float64),) * 3, indexing="ij"), -1)
+        x = g.reshape(-1, 3) + rng.uniform(-0.1, 0.1, (n ** 3, 3))
+        start, index = CellList(x.min(0) - 2.0, x.max(0) + 2.0, 2.0).build(x, 0)
+        _PROBE["args"] = (x, start.copy(), index.copy(), np.empty(n ** 3))
+    return _PROBE["args"]
+
+
+def speed_probe(threads: int | None = None, repeats: int = 15) -> float:
+    """Milliseconds of a fixed pair-pass-shaped workload (``PROBE_SIDE``), median of
+    ``repeats`` calls at ``threads`` Numba threads (default: the current count).
+
+    The same code and data in every run of every revision, so it measures the machine:
+    on this shared 2-core VM the same sphsolid step took 2.3 ms in one run and 4.6 ms in
+    the next (2026-12-14), with no other process inside the VM. A report that gives the
+    probe beside its timings says which phase of the machine they come from."""
+    import numba
+
+    args = _probe_args()
+    before = numba.get_num_threads()
+    if threads:
+        numba.set_num_threads(min(int(threads), numba.config.NUMBA_NUM_THREADS))
+    try:
+        _probe_kernel(*args)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            _probe_kernel(*args)
+            times.append(time.perf_counter() - t0)
+    finally:
+        numba.set_num_threads(before)
+    return 1e3 * statistics.median(times)
+
+
 def machine_info(threads: int | None = None) -> dict:
     """CPU count, Numba threads and threading layer, versions, load average, git revision."""
     import numba
@@ -88,6 +156,7 @@ def machine_info(threads: int | None = None) -> dict:
         "argv": sys.argv,
         "_cpu_start": (_cpu_busy_s(), _own_cpu_s(), time.monotonic()),
     }
+    info["probe_ms_start"] = speed_probe(info["numba_threads"])
     return info
 
 
@@ -106,6 +175,7 @@ def finish_machine(info: dict) -> dict:
     than this run (this process and its reaped children) used per second of the run, in
     cores: 0 on an idle machine, whatever this run's own thread count."""
     info["loadavg_end"] = loadavg()
+    info["probe_ms_end"] = speed_probe(info.get("numba_threads"))
     info["finished"] = time.strftime("%Y-%m-%d %H:%M:%S %z")
     busy0, own0, t0 = info.pop("_cpu_start", (None, None, None))
     busy1, own1, t1 = _cpu_busy_s(), _own_cpu_s(), time.monotonic()
@@ -187,7 +257,11 @@ def machine_md(info: dict) -> list[str]:
              + (f" Other processes (and the hypervisor's steal time) used "
                 f"{info['other_cores']:.2f} cores on average during the run (CPU time of the "
                 f"whole machine less this run's)."
-                if info.get("other_cores") is not None else "")]
+                if info.get("other_cores") is not None else "")
+             + (f" Speed probe (`_common.speed_probe`, {info['numba_threads']} threads): "
+                f"{info['probe_ms_start']:.2f} ms at start, {info['probe_ms_end']:.2f} ms at "
+                f"end." if info.get("probe_ms_start") is not None
+                and info.get("probe_ms_end") is not None else "")]
     warn = busy_warning(info)
     if warn:
         lines += ["", warn]

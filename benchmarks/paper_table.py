@@ -74,6 +74,7 @@ def time_window(sim, k: int, frames: int) -> dict:
     before = dict(sim.timers)
     co0 = sim.cell_order_seconds
     steps0, n0 = sim.steps, sim.state.n - sim.state.n_boundary
+    probe = C.speed_probe()  # the machine's phase just before this window
     tw = time.perf_counter()
     nstep_particles = 0
     for f in range(1, frames + 1):
@@ -87,7 +88,7 @@ def time_window(sim, k: int, frames: int) -> dict:
         "t_start": k / fps, "t_end": (k + frames) / fps, "wall_s": wall,
         "steps": steps, "moving_particles_start": n0, "moving_particles_end": n1,
         "s_per_frame": wall / frames, "steps_per_frame": steps / frames,
-        "ms_per_step": 1e3 * wall / max(steps, 1),
+        "ms_per_step": 1e3 * wall / max(steps, 1), "probe_ms": probe,
         # particle count can grow inside a frame (emitter): use the end-of-frame count
         "us_per_particle_step": 1e6 * wall / max(nstep_particles, 1),
         "s_per_pass": {**{p: sim.timers[p] - before[p] for p in sim.timers},
@@ -167,8 +168,10 @@ def render(res: dict) -> str:
         L += C.md_table(["pass", "s per frame", "share"],
                         [[p, v, f"{100 * v / total:.0f}%"]
                          for p, v in r["s_per_frame_per_pass_median"].items()])
-        spread = [w["s_per_frame"] for w in r["windows"]]
-        L += ["", f"Windows (s per frame): {', '.join(f'{x:.3g}' for x in spread)}"]
+        spread = [f"{w['s_per_frame']:.3g}" + (f" (probe {w['probe_ms']:.2f} ms)"
+                                                if w.get("probe_ms") else "")
+                  for w in r["windows"]]
+        L += ["", f"Windows (s per frame): {', '.join(spread)}"]
     if res.get("overrides"):
         L += ["", f"Overrides: {res['overrides']} (not the shipped accuracy)."]
     if res.get("ab"):

@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import math
 
-from _bench import bench_modules
+from _bench import BENCH, bench_modules
 
 
 def test_quick_curvature_cases_measure_the_paper_model_near_one_over_r():
     (A,) = bench_modules("accuracy_cases")
     cases = [c for c in A.build_cases(quick=True) if c["study"] == "curvature"]
     assert [c["label"] for c in cases] == ["shipped defaults", "surface_tension=mueller2003"]
-    paper, mueller = (A.run_case(dict(c, threads=1)) for c in cases)
+    # the scene text travels with the case, as execute() sends it to a worker (and as it
+    # must once tests/test_bench_dask.py has left Dask's uploaded copy of the module in
+    # sys.modules, whose SCENES folder is Dask's scratch space)
+    text = (BENCH.parent / "scenes" / "droplet.toml").read_text()
+    paper, mueller = (A.run_case(dict(c, threads=1, scene_toml=text)) for c in cases)
     for r in (paper, mueller):
         assert r["status"] == "ok", r.get("message")
         assert r["surface_particles"] > 100

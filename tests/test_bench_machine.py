@@ -40,3 +40,25 @@ def test_busy_warning_uses_other_processes_not_the_load_average(C):
     # older records (no other_cores): the load average, as before
     assert "busy" in C.busy_warning(base)
     assert C.busy_warning(dict(base, loadavg_end=[0.5, 0.5, 0.5])) == ""
+
+
+def test_speed_probe_is_a_fixed_workload_timed_at_start_and_end(C):
+    """The probe runs the same pair-pass-shaped sum on the same points every time: its
+    result does not depend on the thread count (so neither does its work), and every
+    report states its time at the start and the end of the run."""
+    import numpy as np
+
+    x, start, index, out = C._probe_args()
+    assert x.shape == (C.PROBE_SIDE ** 3, 3) and 3.5e5 < index.shape[0] < 4e5
+    ms2 = C.speed_probe(2, repeats=3)
+    s2 = out.copy()
+    ms1 = C.speed_probe(1, repeats=3)
+    assert np.array_equal(out, s2)  # strict sums, one row per thread: same bits
+    # the sum is the density of a lattice of unit spacing: sum_j W(r_ij) ~ 1 in the bulk
+    bulk = np.all((x > 3.0) & (x < C.PROBE_SIDE - 4.0), axis=1)
+    assert abs(np.median(out[bulk]) - 1.0) < 0.02
+    assert ms1 > 0.0 and ms2 > 0.0
+    info = C.finish_machine(C.machine_info(1))
+    assert info["probe_ms_start"] > 0.0 and info["probe_ms_end"] > 0.0
+    info.update(versions={"numba": "x", "numpy": "x", "python": "x", "sphsolid": "x"})
+    assert "Speed probe" in " ".join(C.machine_md(info))
