@@ -212,6 +212,22 @@ def _filter(x, first, H2, sstart, sindex, blocks, counts, rows):
             counts[q] = c - sstart[q]
 
 
+@njit(cache=True)
+def _filtered_lists(x, first, H2, sstart, sindex, sblocks, counts, rows, start, blocks, index):
+    """The lists of a build without fast particles, in one call from Python: the superset
+    filtered (``_filter``), the CSR offsets, its :func:`row_blocks` (``blocks``, sized by
+    the caller) and the compaction. ``index`` must hold the superset's size. Returns the
+    pair count. (As separate calls from Python these cost 0.03-0.05 ms more per step.)"""
+    _filter(x, first, H2, sstart, sindex, sblocks, counts, rows)
+    m = counts.shape[0]
+    start[0] = 0
+    for q in range(m):
+        start[q + 1] = start[q] + counts[q]
+    _row_blocks(start, blocks)
+    _compact_from(rows, sstart, start, blocks, index)
+    return start[m]
+
+
 @njit(cache=True, parallel=True)
 def _compact_from(rows, sstart, start, blocks, index):
     for b in prange(blocks.shape[0] - 1):
@@ -226,7 +242,9 @@ def _compact_from(rows, sstart, start, blocks, index):
 def _fast_particles(x, x0, half2, fast, flist):
     """Particles (queries or not) that moved more than ``sqrt(half2)`` since ``x0``:
     ``fast[i] = 1`` and listed in ``flist`` in index order. Returns their count, or -1 at a
-    non-finite position (the caller then searches afresh and the health check reports it)."""
+    non-finite position (the caller then searches afresh and the health check reports it).
+    Serial: a parallel version (flags and counts per block, then the list) took 48-55
+    against 32-38 us on duck_stream's 16,175 particles."""
     nf = 0
     for i in range(x.shape[0]):
         ex = x[i, 0] - x0[i, 0]
@@ -321,14 +339,30 @@ def _fast_extras(first, flist, nf, fast, rows, cap, fcounts, xb, R2, estart, ext
                 fill[j - first] += 1
 
 
-@njit(cache=True, parallel=True)
-def _patched_counts(first, flist, nf, counts, fcounts, estart, total):
-    """Row lengths after the patch: fresh rows for fast queries, slow rows plus extras."""
-    for q in prange(counts.shape[0]):
-        total[q] = counts[q] + estart[q + 1] - estart[q]
-    for t in prange(nf):
+@njit(cache=True)
+def _patched_lists(first, flist, nf, fast, prows, cap, fcounts, xb, R2, counts, frows, sstart,
+                   estart, extra, fpos, start, blocks, index):
+    """The lists after a patch, in one call from Python: the extras of the slow rows
+    (``_fast_extras``), the row lengths (a fast query's fresh row; a slow row's filtered
+    row plus its extras), the CSR offsets, :func:`row_blocks` and the compaction.
+    ``index`` must hold ``counts.sum() + 2 fcounts.sum()``. Returns the pair count."""
+    _fast_extras(first, flist, nf, fast, prows, cap, fcounts, xb, R2, estart, extra)
+    m = counts.shape[0]
+    fpos[:] = -1  # the fresh row of each fast query, by row
+    for t in range(nf):
         if flist[t] >= first:  # a fast non-query particle has no row of its own
-            total[flist[t] - first] = fcounts[t]
+            fpos[flist[t] - first] = t
+    start[0] = 0
+    for q in range(m):
+        t = fpos[q]
+        if t >= 0:
+            start[q + 1] = start[q] + fcounts[t]
+        else:
+            start[q + 1] = start[q] + counts[q] + estart[q + 1] - estart[q]
+    _row_blocks(start, blocks)
+    _compact_patched(frows, sstart, counts, estart, extra, fpos, prows, cap, start, blocks,
+                     index)
+    return start[m]
 
 
 @njit(cache=True, parallel=True)
@@ -419,6 +453,10 @@ class CellList:
         self._fast = np.zeros(0, dtype=np.int8)
         self._flist = np.empty(0, dtype=np.int64)
         self._prows = np.empty(0, dtype=np.int32)
+        # the patch's buffers: extras of the slow rows, their offsets, fast rows by row
+        self._extra = np.empty(0, dtype=np.int32)
+        self._estart = np.empty(0, dtype=np.int64)
+        self._fpos = np.empty(0, dtype=np.int64)
         self.patch_fraction = float(patch_fraction)
         self.searches = 0  # superset (cell) searches made, for the benchmarks
         self.patches = 0   # builds that patched the superset's lists for fast particles
@@ -474,14 +512,14 @@ class CellList:
             self.start = np.zeros(m + 1, dtype=np.int64)
         H2 = self.H * self.H
         if nf == 0:
-            _filter(x, first, H2, self._sstart, self._sindex, self._superset_blocks(),
-                    self._counts, self._frows)
-            np.cumsum(self._counts, out=self.start[1:])
-            total = int(self.start[-1])
-            if self.index.shape[0] < total:
-                self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-            self.blocks = row_blocks(self.start)
-            _compact_from(self._frows, self._sstart, self.start, self.blocks, self.index)
+            sblocks = self._superset_blocks()
+            if self.index.shape[0] < total_s:  # the filtered lists fit in the superset's
+                self.index = np.empty(int(total_s * 1.25) + 16, dtype=np.int32)
+            if self.blocks.shape[0] != sblocks.shape[0]:
+                self.blocks = np.empty(sblocks.shape[0], dtype=np.int64)
+            total = _filtered_lists(x, first, H2, self._sstart, self._sindex, sblocks,
+                                    self._counts, self._frows, self.start, self.blocks,
+                                    self.index)
             return self.start, self.index[:total]
         return self._patch(x, first, nf)
 
@@ -514,22 +552,24 @@ class CellList:
             if most <= self.cap:
                 break
             self.cap = int(most * 1.25) + 1
-        estart = np.empty(m + 1, dtype=np.int64)
-        extra = np.empty(int(fcounts.sum()), dtype=np.int32)
-        _fast_extras(first, flist, nf, fast, self._prows, self.cap, fcounts, self._x_build,
-                     self._R2_build, estart, extra)
-        rowlen = np.empty(m, dtype=np.int64)
-        _patched_counts(first, flist, nf, self._counts, fcounts, estart, rowlen)
-        np.cumsum(rowlen, out=self.start[1:])
-        total = int(self.start[-1])
-        if self.index.shape[0] < total:
-            self.index = np.empty(int(total * 1.25) + 16, dtype=np.int32)
-        fpos = np.full(m, -1, dtype=np.int64)
-        rows_of = np.flatnonzero(flist[:nf] >= first)
-        fpos[flist[rows_of] - first] = rows_of
-        self.blocks = row_blocks(self.start)
-        _compact_patched(self._frows, self._sstart, self._counts, estart, extra, fpos,
-                         self._prows, self.cap, self.start, self.blocks, self.index)
+        nfresh = int(fcounts.sum())
+        if self._extra.shape[0] < nfresh:
+            self._extra = np.empty(int(nfresh * 1.25) + 16, dtype=np.int32)
+        if self._estart.shape[0] != m + 1:
+            self._estart = np.empty(m + 1, dtype=np.int64)
+            self._fpos = np.empty(m, dtype=np.int64)
+        # every slow row keeps at most its filtered superset row plus its extras (at most
+        # one per fresh-row entry), every fast row its fresh row
+        bound = int(self._sstart[-1]) + 2 * nfresh
+        if self.index.shape[0] < bound:
+            self.index = np.empty(int(bound * 1.25) + 16, dtype=np.int32)
+        threads = numba.get_num_threads()
+        if self.blocks.shape[0] != threads + 1:
+            self.blocks = np.empty(threads + 1, dtype=np.int64)
+        total = _patched_lists(first, flist, nf, fast, self._prows, self.cap, fcounts,
+                               self._x_build, self._R2_build, self._counts, self._frows,
+                               self._sstart, self._estart, self._extra, self._fpos, self.start,
+                               self.blocks, self.index)
         return self.start, self.index[:total]
 
     def _search(self, x: np.ndarray, first: int, radius: float):
