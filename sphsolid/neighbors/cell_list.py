@@ -217,7 +217,9 @@ def _filtered_lists(x, first, H2, sstart, sindex, sblocks, counts, rows, start, 
     """The lists of a build without fast particles, in one call from Python: the superset
     filtered (``_filter``), the CSR offsets, its :func:`row_blocks` (``blocks``, sized by
     the caller) and the compaction. ``index`` must hold the superset's size. Returns the
-    pair count. (As separate calls from Python these cost 0.03-0.05 ms more per step.)"""
+    pair count. With ``_patched_lists``, measured against the separate calls from Python
+    (one process, builds alternating at the same positions): duck_stream restored at
+    t = 2.5 s 1.567 -> 1.403 ms per build, duck_sink at t = 0.3 s 5.14 -> 4.96 ms."""
     _filter(x, first, H2, sstart, sindex, sblocks, counts, rows)
     m = counts.shape[0]
     start[0] = 0
