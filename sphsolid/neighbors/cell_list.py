@@ -195,8 +195,8 @@ def _fill_capped(xs, first, R2, dims, reach, cell, cell_start, order, qorder, ca
 def _filter(x, first, H2, sstart, sindex, blocks, counts, rows):
     """Pairs of the superset closer than H: query q's go to rows[sstart[q]:], in order.
     ``blocks``: :func:`row_blocks` of ``sstart``."""
-    for b in prange(blocks.shape[0] - 1):
-        for q in range(blocks[b], blocks[b + 1]):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
             i = q + first
             xi = x[i, 0]
             yi = x[i, 1]
@@ -232,8 +232,8 @@ def _filtered_lists(x, first, H2, sstart, sindex, sblocks, counts, rows, start, 
 
 @njit(cache=True, parallel=True)
 def _compact_from(rows, sstart, start, blocks, index):
-    for b in prange(blocks.shape[0] - 1):
-        for q in range(blocks[b], blocks[b + 1]):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
             a = start[q]
             c = sstart[q]
             for k in range(start[q + 1] - a):
@@ -370,8 +370,8 @@ def _patched_lists(first, flist, nf, fast, prows, cap, fcounts, xb, R2, counts, 
 @njit(cache=True, parallel=True)
 def _compact_patched(frows, sstart, counts, estart, extra, fpos, rows, cap, start, blocks,
                      index):
-    for b in prange(blocks.shape[0] - 1):
-        for q in range(blocks[b], blocks[b + 1]):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
             a = start[q]
             t = fpos[q]
             if t >= 0:

@@ -40,8 +40,8 @@ def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, ind
 def _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index, blocks,
                   density):
     standard = model != NUMBER_DENSITY
-    for b in prange(blocks.shape[0] - 1):
-        for q in range(blocks[b], blocks[b + 1]):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
             i = nb + q
             s_dyn = 0.0
             s_wall = 0.0

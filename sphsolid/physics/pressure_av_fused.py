@@ -39,8 +39,8 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
     h = 0.5 * H
     eps = 0.01 * h * h
     nu0 = 2.0 * alpha * h * c
-    for b in prange(blocks.shape[0] - 1):
-        for q in range(blocks[b], blocks[b + 1]):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
             i = nb + q
             px = 0.0
             py = 0.0
