@@ -113,9 +113,10 @@ def speed_probe(threads: int | None = None, repeats: int = 15) -> float:
     ``repeats`` calls at ``threads`` Numba threads (default: the current count).
 
     The same code and data in every run of every revision, so it measures the machine:
-    on this shared 2-core VM the same sphsolid step took 2.3 ms in one run and 4.6 ms in
-    the next (2026-12-14), with no other process inside the VM. A report that gives the
-    probe beside its timings says which phase of the machine they come from."""
+    on this shared 2-core VM the same duck_stream step took 2.40 ms in one run and 4.72
+    ms in the next (2026-12-14, git d024982), with no other process inside the VM. A
+    report that gives the probe beside its timings says which phase of the machine they
+    come from."""
     import numba
 
     args = _probe_args()
