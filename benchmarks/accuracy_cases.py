@@ -532,6 +532,14 @@ def build_cases(quick: bool = False) -> list[dict]:
                        ["simulation.support_ratio=2.0"], Q))
         C.append(_case("curvature", "support_ratio", 3.0, d0,
                        ["simulation.support_ratio=3.0"], Q))
+    # the acoustic CFL number of the time step (shipped 0.4): fewer, longer steps (last,
+    # so that the other cases keep their ids)
+    if not Q:
+        for study, d in (("hydrostatic", 0.01), ("dam_break", 0.01), ("two_fluids", 0.01),
+                         ("cantilever", 0.02 / 6)):
+            for cfl in (0.2, 0.6):
+                C.append(_case(study, "cfl", cfl, d, [f"simulation.time_step.cfl={cfl}"], Q,
+                               label=f"time_step.cfl={cfl}"))
     for i, c in enumerate(C):
         c["id"] = i
     return C

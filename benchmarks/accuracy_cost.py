@@ -7,7 +7,9 @@
 
 The knobs: speed of sound (``physics.pressure.speed_factor``: density error), particle
 spacing, kernel (cubic vs mueller2003), ``support_ratio``, density model (number_density
-vs standard) and surface-tension model (paper_eq10 vs mueller2003). Each case is measured
+vs standard), surface-tension model (paper_eq10 vs mueller2003) and the time step's
+acoustic CFL number (``simulation.time_step.cfl``; ``--knob cfl`` runs those cases alone
+with the defaults beside them). Each case is measured
 against an analytic or experimental reference (hydrostatic pressure, Martin & Moyce dam-break
 front, the two-fluid interface at rest, the cantilever's Euler-Bernoulli period, the
 droplet's Rayleigh period, the curvature of a relaxed static drop; see
@@ -262,6 +264,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=None,
                     help="run every case N times; median time (default 3; 1 with --quick)")
     ap.add_argument("--only", nargs="+", choices=sorted(A.RUNNERS), help="these studies only")
+    ap.add_argument("--knob", nargs="+", metavar="KNOB",
+                    help="these knobs only (e.g. cfl), with each study's shipped defaults "
+                         "beside them; a separate result, not for --from-json splicing")
     ap.add_argument("--list", action="store_true", help="print the cases and exit")
     ap.add_argument("--from-json", metavar="PATH", nargs="+",
                     help="re-render the table and plot of earlier runs' JSON; run nothing. "
@@ -284,6 +289,10 @@ def main(argv=None) -> int:
     cases = A.build_cases(args.quick)
     if args.only:
         cases = [c for c in cases if c["study"] in args.only]
+    if args.knob:
+        studies = {c["study"] for c in cases if c["knob"] in args.knob}
+        cases = [c for c in cases if c["study"] in studies
+                 and (c["default"] or c["knob"] in args.knob)]
     if args.list:
         for c in cases:
             print(f"{c['id']:3d} {c['study']:<12s} {c['label']:<34s} d={c['d']} {c['overrides']}")
