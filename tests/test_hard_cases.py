@@ -599,7 +599,7 @@ def test_time_step_cap_far_above_the_stable_step(tmp_path):
     fig, sim = run_case(tmp_path, data, t_end=0.15, samples=5)
     check("time_step.max = 10 s", fig, speed_bound=3 * free_fall(0.2))
     c, h = sim.asm.c, sim.asm.h
-    assert fig.dt_max <= 0.4 * h / c * (1 + 1e-12)
+    assert fig.dt_max <= sim.rule.cfl * h / c * (1 + 1e-12)  # the acoustic limit at v = 0
     assert "max" not in fig.limits
 
 

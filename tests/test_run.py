@@ -320,7 +320,8 @@ def test_only_named_effects_run(tmp_path, capsys):
 # How the run is made to fail: a block falls freely in a tall box (the free-surface
 # particles are under-dense, so the clamped pressure is zero and the whole block falls at g
 # without deforming). The acoustic limit dt = cfl h / (c + v_max) shrinks as v_max = g t
-# grows; with time_step.min = 1.2e-3 s, c = 10 m/s, h = 0.04 m and cfl = 0.4 it falls below
+# grows; with time_step.min = 1.2e-3 s, c = 10 m/s, h = 0.04 m and cfl = 0.4 (set in the
+# scene, so that the prediction does not follow the default) it falls below
 # the minimum when c + g t > cfl h / min, i.e. at t = (0.4 * 0.04 / 1.2e-3 - 10) / 9.81 =
 # 0.34 s, after frames 0.0 ... 0.3 s were written (fps 10). A step below time_step.min is
 # how the package detects a collapsing time step ("the run went unstable").
@@ -333,6 +334,7 @@ gravity = [0.0, 0.0, -9.81]
 
 [simulation.time_step]
 min = 1.2e-3
+cfl = 0.4
 
 [container]
 type = "box"
