@@ -438,6 +438,24 @@ def _case(study, knob, value, d, overrides=(), quick=False, default=False, label
             "label": label or (f"{knob}={value}" if not default else "shipped defaults")}
 
 
+def _drop_cases(study, Q, support_ratios):
+    """The knobs that the droplet and the curvature study share, on the shipped drop
+    (d = 1 mm, R/d = 10, support 2.5 d): the defaults, Mueller's model, two coarser
+    spacings and ``support_ratios``."""
+    d0 = 0.002 if Q else None
+    C = [_case(study, "defaults", None, d0, quick=Q, default=True),
+         _case(study, "surface_tension", "mueller2003", d0,
+               ['physics.surface_tension.model="mueller2003"'], Q)]
+    if not Q:
+        for d in (0.0016667, 0.00125):
+            C.append(_case(study, "particle_spacing", d, d, quick=Q,
+                           label=f"particle_spacing=R/{0.01 / d:.0f}"))
+        for sr in support_ratios:
+            C.append(_case(study, "support_ratio", sr, d0, [f"simulation.support_ratio={sr}"],
+                           Q))
+    return C
+
+
 def build_cases(quick: bool = False) -> list[dict]:
     """Every case. The shipped-defaults case of each study is listed once (``default``)
     and stands in every sweep of that study."""
@@ -500,16 +518,9 @@ def build_cases(quick: bool = False) -> list[dict]:
         C.append(_case("cantilever", "support_ratio", 2.5, d0,
                        ["simulation.support_ratio=2.5"], Q))
     # droplet (shipped d = 1 mm, R/d = 10; support 2.5 d)
-    d0 = 0.002 if Q else None
-    C.append(_case("droplet", "defaults", None, d0, quick=Q, default=True))
-    C.append(_case("droplet", "surface_tension", "mueller2003", d0,
-                   ['physics.surface_tension.model="mueller2003"'], Q))
+    C += _drop_cases("droplet", Q, (2.0,))
     if not Q:
-        for d in (0.0016667, 0.00125):
-            C.append(_case("droplet", "particle_spacing", d, d, quick=Q,
-                           label=f"particle_spacing=R/{0.01 / d:.0f}"))
-        C.append(_case("droplet", "support_ratio", 2.0, d0,
-                       ["simulation.support_ratio=2.0"], Q))
+        d0 = None
         # the drop sets its speed of sound directly (2 sigma / R against rho c^2)
         import tomllib
 
@@ -519,24 +530,14 @@ def build_cases(quick: bool = False) -> list[dict]:
             if c0 is None or abs(c - c0) > 1e-9:
                 C.append(_case("droplet", "speed_of_sound", c, d0,
                                [f"physics.pressure.speed_of_sound={c}"], Q))
-    # curvature of the relaxed static drop (shipped: R/d = 10, support 2.5 d)
-    d0 = 0.002 if Q else None
-    C.append(_case("curvature", "defaults", None, d0, quick=Q, default=True))
-    C.append(_case("curvature", "surface_tension", "mueller2003", d0,
-                   ['physics.surface_tension.model="mueller2003"'], Q))
-    if not Q:
-        for d in (0.0016667, 0.00125):
-            C.append(_case("curvature", "particle_spacing", d, d, quick=Q,
-                           label=f"particle_spacing=R/{0.01 / d:.0f}"))
-        C.append(_case("curvature", "support_ratio", 2.0, d0,
-                       ["simulation.support_ratio=2.0"], Q))
-        C.append(_case("curvature", "support_ratio", 3.0, d0,
-                       ["simulation.support_ratio=3.0"], Q))
+    # curvature of the relaxed static drop (the same drop)
+    C += _drop_cases("curvature", Q, (2.0, 3.0))
     # the acoustic CFL number of the time step (shipped 0.4): fewer, longer steps (last,
     # so that the other cases keep their ids)
     if not Q:
-        for study, d in (("hydrostatic", 0.01), ("dam_break", 0.01), ("two_fluids", 0.01),
-                         ("cantilever", 0.02 / 6)):
+        shipped_d = {c["study"]: c["d"] for c in C if c["default"]}
+        for study in ("hydrostatic", "dam_break", "two_fluids", "cantilever"):
+            d = shipped_d[study]
             for cfl in (0.2, 0.6):
                 C.append(_case(study, "cfl", cfl, d, [f"simulation.time_step.cfl={cfl}"], Q,
                                label=f"time_step.cfl={cfl}"))
