@@ -376,6 +376,38 @@ def test_fast_particles_are_patched_with_the_exact_lists(skin):
     assert patched >= 10 and searched >= 2  # both paths ran, many times
 
 
+def test_a_fast_cluster_is_patched_with_the_exact_lists(restore_threads):
+    """A splash: every particle within 3 H of a point moves 0.7 skin at once (so most of its
+    pairs are between fast particles, which the patch finds through its own cell chains,
+    ``_bin_fast``), two of them into the far corners of the grid, beside a few random
+    jumps. The patched lists equal the oracle's, at 1 and 2 threads alike (in order too),
+    and a second patch from the same superset (the chains reset after the first) too."""
+    rng = np.random.default_rng(51)
+    x = np.concatenate([uniform_points(2500, 52), clustered_points(53)])
+    first = 100
+    skin = 0.25 * H
+    centre = np.array([0.2, 0.16, 0.14])
+    splash = np.flatnonzero(np.sum((x - centre) ** 2, axis=1) < (3 * H) ** 2)
+    assert len(splash) > 60
+    moved = x.copy()
+    moved[splash] += 0.7 * skin * np.array([0.6, 0.0, 0.8])
+    moved[splash[:2]] = [LO + 1e-9, HI - 1e-9]
+    moved[rng.integers(0, len(x), 10)] += 0.6 * skin
+    moved = np.clip(moved, LO, HI - 1e-12)
+    again = np.clip(moved + rng.normal(scale=0.01 * H, size=x.shape), LO, HI - 1e-12)
+    out = []
+    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        cl = CellList(LO, HI, H, skin=skin, patch_fraction=0.5)
+        assert_same(x, H, first=first, cl=cl)
+        out.append(assert_same(moved, H, first=first, cl=cl))
+        assert_same(again, H, first=first, cl=cl)
+        assert cl.searches == 1 and cl.patches == 2
+        assert np.all(cl._fhead == -1)
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
+
+
 def test_patched_lists_are_the_same_for_1_and_2_threads(restore_threads):
     """The patch's own order (fast neighbours appended in index order, a serial transpose)
     does not depend on the thread count either."""

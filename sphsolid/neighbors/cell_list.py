@@ -21,9 +21,9 @@ A pair of particles that have each moved at most ``delta / 2`` since, and are cl
 now, was closer than ``H + delta`` then: it is in the superset. The few *fast* particles
 that have moved further (a splash) are patched instead of searching every cell again:
 each gets a fresh row (its slow neighbours from the superset's cell sort, where each slow
-particle still lies within ``delta / 2`` of where it was sorted, and the fast ones by direct
-test); the slow rows, filtered as usual, keep the fast neighbours the superset holds and
-get the others appended (the transpose of the fresh rows, less the superset's pairs, found
+particle still lies within ``delta / 2`` of where it was sorted, and the fast ones from a
+chain of the fast particles per cell, O(fast) per patch); the slow rows, filtered as usual,
+keep the fast neighbours the superset holds and get the others appended (the transpose of the fresh rows, less the superset's pairs, found
 by the search's own test on the positions it was made from). Only when more than ``patch_fraction`` of the moving
 particles are fast (default 1/32), at a change of n, or after :meth:`CellList.invalidate`,
 is the superset rebuilt. Either way the lists hold exactly the pairs a fresh build gives.
@@ -264,13 +264,40 @@ def _fast_particles(x, x0, half2, fast, flist):
     return nf
 
 
+@njit(cache=True)
+def _bin_fast(x, flist, nf, lo, inv_cell, dims, head, nxt, fcell):
+    """Chains the fast particles by the cell they are in now: ``head[c]`` is the first of
+    cell c's (-1: none), ``nxt[t]`` the one after ``flist[t]``, each chain in index order
+    (inserted from the last). ``head`` must be all -1 on entry; :func:`_unbin_fast` resets
+    the cells used (``fcell``), so a patch costs O(nf), not O(cells)."""
+    for t in range(nf - 1, -1, -1):
+        cx, cy, cz = _cell_of(x[flist[t]], lo, inv_cell, dims)
+        c = (cz * dims[1] + cy) * dims[0] + cx
+        fcell[t] = c
+        nxt[t] = head[c]
+        head[c] = t
+
+
+@njit(cache=True)
+def _unbin_fast(nf, head, fcell):
+    for t in range(nf):
+        head[fcell[t]] = -1
+
+
 @njit(cache=True, parallel=True)
-def _fresh_rows(x, flist, nf, fast, H2, lo, inv_cell, dims, reach, cell_start, order, cap,
-                rows, counts):
+def _fresh_rows(x, flist, nf, H2, lo, inv_cell, dims, reach, cell_start, order, fast, head,
+                nxt, cap, rows, counts):
     """The neighbours now of each fast particle ``flist[t]``: the slow ones from the
     superset's cell sort (a slow particle is within skin / 2 of where it was sorted, so
     one closer than H now was closer than H + skin / 2 < R then: in the stencil), then the
-    fast ones, in index order, by direct test. Row t goes to rows[t*cap:], in that order."""
+    fast ones from their own chains (``_bin_fast``, cells at the current positions), both
+    in stencil order. Row t goes to rows[t*cap:], in that order.
+
+    The fast ones were once found by testing every pair of fast particles, O(nf^2), and the
+    slow scan branched on each candidate: a patch of over 2,000 fast particles on duck_sink
+    then took 22.9 ms against 9.6 ms now (in one process at the same positions; at most 300
+    fast particles, the shipped threshold's usual case, 4.11 against 4.10 ms;
+    ``benchmarks/README.md``, session 11)."""
     for t in prange(nf):
         f = flist[t]
         cx, cy, cz = _cell_of(x[f], lo, inv_cell, dims)
@@ -289,19 +316,25 @@ def _fresh_rows(x, flist, nf, fast, H2, lo, inv_cell, dims, reach, cell_start, o
                     ex = xf - x[j, 0]
                     ey = yf - x[j, 1]
                     ez = zf - x[j, 2]
-                    if fast[j] == 0 and ex * ex + ey * ey + ez * ez < H2:
-                        if c < cap:
-                            rows[k0 + c] = j
-                        c += 1
-        for u in range(nf):
-            g = flist[u]
-            ex = xf - x[g, 0]
-            ey = yf - x[g, 1]
-            ez = zf - x[g, 2]
-            if ex * ex + ey * ey + ez * ez < H2:
-                if c < cap:
-                    rows[k0 + c] = g
-                c += 1
+                    # branch-free, as in _fill_capped: written always, kept only if close
+                    if c < cap:
+                        rows[k0 + c] = j
+                    c += (ex * ex + ey * ey + ez * ez < H2) & (fast[j] == 0)
+        for z in range(max(cz - reach, 0), min(cz + reach, dims[2] - 1) + 1):
+            for y in range(max(cy - reach, 0), min(cy + reach, dims[1] - 1) + 1):
+                row = (z * dims[1] + y) * dims[0]
+                for cell in range(row + x0, row + x1 + 1):
+                    u = head[cell]
+                    while u >= 0:
+                        g = flist[u]
+                        ex = xf - x[g, 0]
+                        ey = yf - x[g, 1]
+                        ez = zf - x[g, 2]
+                        if ex * ex + ey * ey + ez * ez < H2:
+                            if c < cap:
+                                rows[k0 + c] = g
+                            c += 1
+                        u = nxt[u]
         counts[t] = c
 
 
@@ -455,6 +488,10 @@ class CellList:
         self._fast = np.zeros(0, dtype=np.int8)
         self._flist = np.empty(0, dtype=np.int64)
         self._prows = np.empty(0, dtype=np.int32)
+        # the fast particles chained by cell (_bin_fast): heads per cell, links, their cells
+        self._fhead = np.empty(0, dtype=np.int64)
+        self._fnext = np.empty(0, dtype=np.int64)
+        self._fcell = np.empty(0, dtype=np.int64)
         # the patch's buffers: extras of the slow rows, their offsets, fast rows by row
         self._extra = np.empty(0, dtype=np.int32)
         self._estart = np.empty(0, dtype=np.int64)
@@ -545,15 +582,24 @@ class CellList:
         _filter(x, first, H2, self._sstart, self._sindex, self._superset_blocks(),
                 self._counts, self._frows)
         fcounts = np.empty(nf, dtype=np.int64)
+        if self._fhead.shape[0] != self.ncells:
+            self._fhead = np.full(self.ncells, -1, dtype=np.int64)
+        if self._fnext.shape[0] < nf:
+            self._fnext = np.empty(x.shape[0], dtype=np.int64)
+            self._fcell = np.empty(x.shape[0], dtype=np.int64)
+        _bin_fast(x, flist, nf, self.lo, self.inv_cell, self.dims, self._fhead, self._fnext,
+                  self._fcell)
         while True:
             if self._prows.shape[0] < nf * self.cap:
                 self._prows = np.empty(nf * self.cap, dtype=np.int32)
-            _fresh_rows(x, flist, nf, fast, H2, self.lo, self.inv_cell, self.dims, self.reach,
-                        self._cell_start, self._order, self.cap, self._prows, fcounts)
+            _fresh_rows(x, flist, nf, H2, self.lo, self.inv_cell, self.dims, self.reach,
+                        self._cell_start, self._order, fast, self._fhead, self._fnext,
+                        self.cap, self._prows, fcounts)
             most = int(fcounts.max())
             if most <= self.cap:
                 break
             self.cap = int(most * 1.25) + 1
+        _unbin_fast(nf, self._fhead, self._fcell)
         nfresh = int(fcounts.sum())
         if self._extra.shape[0] < nfresh:
             self._extra = np.empty(int(nfresh * 1.25) + 16, dtype=np.int32)
