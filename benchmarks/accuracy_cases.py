@@ -6,7 +6,7 @@ scene. :func:`run_case` runs one case in the calling process and returns its err
 the reference and its wall time per simulated second; :func:`execute` runs many, each in
 its own worker process, with ``concurrent.futures.ProcessPoolExecutor`` (default) or on a
 Dask cluster (``scheduler=ADDRESS``; this file is shipped to the workers with
-``Client.upload_file``, so a worker needs only ``sphsolid`` installed).
+Dask's ``UploadFile`` worker plugin, so a worker needs only ``sphsolid`` installed).
 
 This module imports nothing from ``benchmarks/`` or ``tests/`` so that it can travel alone.
 
@@ -583,9 +583,14 @@ def execute(cases: list[dict], workers: int | None = None, scheduler: str | None
                 sys.path.remove(here)
     else:
         from dask.distributed import Client, as_completed
+        from distributed.diagnostics.plugin import UploadFile
 
         with Client(scheduler) as client:
-            client.upload_file(__file__)
+            # to the workers only (they import it): ``Client.upload_file`` has the scheduler
+            # import it too, and a LocalCluster's scheduler runs in this process, where
+            # that reloaded this module from the copy in Dask's scratch folder (its
+            # ``SCENES`` then pointed there)
+            client.register_plugin(UploadFile(__file__))
             futs = client.map(run_case, cases, pure=False, key=[f"case-{c['id']}" for c in cases])
             index = {f.key: c["id"] for f, c in zip(futs, cases)}
             for f in as_completed(futs):

@@ -3,6 +3,9 @@ both must give the same measurements (the simulation is deterministic at a fixed
 count; only the wall times differ)."""
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 
 from _bench import BENCH, bench_modules
@@ -28,6 +31,17 @@ def test_dask_cluster_and_process_pool_agree():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         dasked = A.execute(cases, scheduler=cluster.scheduler_address, progress=lambda s: None)
+        with distributed.Client(cluster.scheduler_address) as client:
+            shipped = client.run(lambda: getattr(__import__("sys").modules.get("accuracy_cases"),
+                                                 "__file__", None))
+    # the workers ran the copy shipped to them; this process keeps its own module (the
+    # scheduler of a LocalCluster runs here, and once reloaded it from the shipped copy)
+    assert len(shipped) == 2
+    for path in shipped.values():
+        assert path is not None and Path(path).name == "accuracy_cases.py"
+        assert Path(path).parent != BENCH
+    assert sys.modules["accuracy_cases"] is A and Path(A.__file__).parent == BENCH
+    assert Path(A.SCENES).parent == BENCH.parent
     assert [r["id"] for r in pooled] == [c["id"] for c in cases]
     assert [r["id"] for r in dasked] == [c["id"] for c in cases]
     for p, d in zip(pooled, dasked):
