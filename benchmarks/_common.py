@@ -233,6 +233,21 @@ def write_results(name: str, data: dict, markdown: str, out: Path | str | None =
     return out
 
 
+def publish(res: dict, info: dict, render, study: str, quick: bool, name: str | None,
+            out) -> int:
+    """The end of a study's ``main``: the machine record closed into ``res``, the table
+    rendered, written as ``NAME.{md,json}`` (``NAME``: ``name``, else ``study`` with
+    ``_quick`` for a quick run) under ``out`` (default :data:`RESULTS`) and printed.
+    Returns 0, the exit status."""
+    res["machine"] = finish_machine(info)
+    md = render(res)
+    name = name or (f"{study}_quick" if quick else study)
+    out = write_results(name, res, md, out)
+    print(md)
+    print(f"\nwrote {out / name}.md and .json")
+    return 0
+
+
 def _json_default(o):
     import numpy as np
 

@@ -205,14 +205,7 @@ def main(argv=None) -> int:
         print(f"[half_pairs] {name}: warm-up ({warmup}) ...", flush=True)
         res["scenes"][name] = measure(name, overrides, args.threads, args.blocks, repeats,
                                       warmup)
-    res["machine"] = C.finish_machine(info)
-    md = render(res)
-    name = args.name or ("half_pairs_quick" if args.quick else "half_pairs")
-    out = Path(args.out) if args.out else C.RESULTS
-    C.write_results(name, res, md, out)
-    print(md)
-    print(f"\nwrote {out / name}.md and .json")
-    return 0
+    return C.publish(res, info, render, "half_pairs", args.quick, args.name, args.out)
 
 
 if __name__ == "__main__":

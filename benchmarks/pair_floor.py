@@ -239,14 +239,7 @@ def main(argv=None) -> int:
         print(f"[pair_floor] {name}: warm-up ({warmup}) ...", flush=True)
         res["scenes"][name] = measure(name, overrides, args.threads, repeats, warmup,
                                       args.frames)
-    res["machine"] = C.finish_machine(info)
-    md = render(res)
-    name = args.name or ("pair_floor_quick" if args.quick else "pair_floor")
-    out = Path(args.out) if args.out else C.RESULTS
-    C.write_results(name, res, md, out)
-    print(md)
-    print(f"\nwrote {out / name}.md and .json")
-    return 0
+    return C.publish(res, info, render, "pair_floor", args.quick, args.name, args.out)
 
 
 if __name__ == "__main__":
