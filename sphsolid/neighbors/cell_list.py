@@ -23,10 +23,11 @@ that have moved further (a splash) are patched instead of searching every cell a
 each gets a fresh row (its slow neighbours from the superset's cell sort, where each slow
 particle still lies within ``delta / 2`` of where it was sorted, and the fast ones from a
 chain of the fast particles per cell, O(fast) per patch); the slow rows, filtered as usual,
-keep the fast neighbours the superset holds and get the others appended (the transpose of the fresh rows, less the superset's pairs, found
-by the search's own test on the positions it was made from). Only when more than ``patch_fraction`` of the moving
-particles are fast (default 1/32), at a change of n, or after :meth:`CellList.invalidate`,
-is the superset rebuilt. Either way the lists hold exactly the pairs a fresh build gives.
+keep the fast neighbours the superset holds and get the others appended (the transpose of
+the fresh rows, less the superset's pairs, found by the search's own test on the positions
+it was made from). Only when more than ``patch_fraction`` of the moving particles are fast
+(default 1/32), at a change of n, or after :meth:`CellList.invalidate`, is the superset
+rebuilt. Either way the lists hold exactly the pairs a fresh build gives.
 
 Order: a query's neighbours come in the order of the last superset search's stencil scan
 (the filter keeps it), a patched slow row's fast neighbours after them in index order, a
@@ -589,17 +590,19 @@ class CellList:
             self._fcell = np.empty(x.shape[0], dtype=np.int64)
         _bin_fast(x, flist, nf, self.lo, self.inv_cell, self.dims, self._fhead, self._fnext,
                   self._fcell)
-        while True:
-            if self._prows.shape[0] < nf * self.cap:
-                self._prows = np.empty(nf * self.cap, dtype=np.int32)
-            _fresh_rows(x, flist, nf, H2, self.lo, self.inv_cell, self.dims, self.reach,
-                        self._cell_start, self._order, fast, self._fhead, self._fnext,
-                        self.cap, self._prows, fcounts)
-            most = int(fcounts.max())
-            if most <= self.cap:
-                break
-            self.cap = int(most * 1.25) + 1
-        _unbin_fast(nf, self._fhead, self._fcell)
+        try:
+            while True:
+                if self._prows.shape[0] < nf * self.cap:
+                    self._prows = np.empty(nf * self.cap, dtype=np.int32)
+                _fresh_rows(x, flist, nf, H2, self.lo, self.inv_cell, self.dims, self.reach,
+                            self._cell_start, self._order, fast, self._fhead, self._fnext,
+                            self.cap, self._prows, fcounts)
+                most = int(fcounts.max())
+                if most <= self.cap:
+                    break
+                self.cap = int(most * 1.25) + 1
+        finally:  # the chains must be empty for the next patch, even after an interrupt
+            _unbin_fast(nf, self._fhead, self._fcell)
         nfresh = int(fcounts.sum())
         if self._extra.shape[0] < nfresh:
             self._extra = np.empty(int(nfresh * 1.25) + 16, dtype=np.int32)
