@@ -185,20 +185,11 @@ def render(res: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="d = 2 cm, 1 warm-up frame")
-    ap.add_argument("--scenes", nargs="+", default=list(PT.SCENE_NAMES),
-                    choices=PT.SCENE_NAMES)
-    ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
+    PT.add_held_state_args(ap, 31)
     ap.add_argument("--blocks", nargs="+", type=int, default=[2, 4, 8],
                     help="fixed block counts K (default 2 4 8)")
-    ap.add_argument("--repeats", type=int, default=None, help="calls per pass (default 31)")
-    ap.add_argument("--warmup", default=None, help="frames, or auto (default)")
-    ap.add_argument("--out", default=None)
-    ap.add_argument("--name", default=None)
     args = ap.parse_args(argv)
-    repeats = args.repeats or (5 if args.quick else 31)
-    overrides = ["simulation.particle_spacing=0.02"] if args.quick else []
-    warmup = args.warmup or ("1" if args.quick else "auto")
+    repeats, overrides, warmup = PT.held_state_settings(args, 31)
     info = C.machine_info(max(args.threads))
     res = {"study": "half_pairs", "quick": args.quick, "repeats": repeats, "scenes": {}}
     for name in args.scenes:

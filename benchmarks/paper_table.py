@@ -68,6 +68,29 @@ def prepare(name: str, overrides, threads: int, warmup: str):
     return sim, w_frames, w_frames, time.perf_counter() - t0
 
 
+def add_held_state_args(ap, repeats: int) -> None:
+    """The options shared by the studies that time passes at the duck scenes' state after
+    :func:`prepare`'s warm-up (``pair_floor.py``, ``half_pairs.py``); see
+    :func:`held_state_settings`."""
+    ap.add_argument("--quick", action="store_true", help="d = 2 cm, 1 warm-up frame")
+    ap.add_argument("--scenes", nargs="+", default=list(SCENE_NAMES), choices=SCENE_NAMES)
+    ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
+    ap.add_argument("--repeats", type=int, default=None,
+                    help=f"calls per pass (default {repeats}; 5 with --quick)")
+    ap.add_argument("--warmup", default=None, help="frames, or auto (default)")
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--name", default=None)
+
+
+def held_state_settings(args, repeats: int):
+    """(calls per pass, scene overrides, warm-up) of those options: ``--quick`` is d = 2 cm,
+    one warm-up frame and 5 calls."""
+    calls = args.repeats or (5 if args.quick else repeats)
+    overrides = ["simulation.particle_spacing=0.02"] if args.quick else []
+    warmup = args.warmup or ("1" if args.quick else "auto")
+    return calls, overrides, warmup
+
+
 def time_window(sim, k: int, frames: int) -> dict:
     """Time frames k+1 .. k+frames (the simulation is at frame k)."""
     fps = sim.scene.simulation.fps
