@@ -73,16 +73,20 @@ def test_without_correction_a_rotation_makes_surface_forces():
 
 
 def test_uniform_stretch_gives_hookean_stress_in_the_interior():
-    """1% stretch along x with nu = 0: P_xx = E * 0.01 within 2% (StVK adds 1.5% at this
-    strain: P = F S with S = E (0.01 + 0.5e-4)), and interior particles feel no net force."""
+    """1% stretch along x with nu = 0: the first Piola stress of St. Venant-Kirchhoff,
+    P_xx = F_xx S_xx = 1.01 * E (1.01^2 - 1) / 2 = 1.01505 E * 0.01, to round-off (the
+    corrected gradient is exact for an affine motion, so every particle has it, the surface
+    included); the second Piola stress (1.005) or a linear strain (1.000) would fail it.
+    Interior particles feel no net force."""
     rest, X = block((9, 9, 9))
     E = 1e6
     x = X * np.array([1.01, 1.0, 1.0])
     f, F, P, *_ = forces(rest, x, E=E, nu=0.0)
     interior = np.all((X > 2.5 * D) & (X < X.max(axis=0) - 2.5 * D), axis=1)
     assert interior.sum() > 0
-    pxx = P[interior, 0, 0]
-    assert np.allclose(pxx, E * 0.01, rtol=0.02)
+    expected = 1.01 * E * (1.01 ** 2 - 1.0) / 2.0
+    assert np.allclose(P[:, 0, 0], expected, rtol=1e-10)
+    assert np.abs(P[:, 1, 1]).max() < 1e-10 * expected  # nu = 0: no lateral stress
     assert np.abs(f[interior]).max() < 1e-8 * np.abs(f).max()
     # surface particles are pulled back: the +x face feels a force toward -x
     face = X[:, 0] > X[:, 0].max() - 0.5 * D
@@ -132,11 +136,12 @@ def test_one_particle_thick_sheet_is_at_rest_and_rigid_motions_cost_nothing():
         f, *_ = forces(rest, x)
         assert np.abs(f).max() / scale < 1e-8
         assert elastic_energy(rest, x, lam_a, mu_a) < 1e-18
-    # 1% in-plane stretch, nu = 0: P_xx = E * 0.01 (1 + 0.01/2) (1.01) in the sheet's middle
+    # 1% in-plane stretch, nu = 0: P_xx = E * 0.01 (1 + 0.01/2) (1.01) in the sheet's middle,
+    # exact (the projected, corrected gradient is exact for an in-plane affine motion)
     x = X * np.array([1.01, 1.0, 1.0])
     f, F, P, *_ = forces(rest, x, E=E, nu=nu)
     mid = np.argmin(np.sum((X - X.mean(axis=0)) ** 2, axis=1))
-    assert P[mid, 0, 0] == pytest.approx(E * 0.01 * 1.005 * 1.01, rel=0.02)
+    assert P[mid, 0, 0] == pytest.approx(E * 0.01 * 1.005 * 1.01, rel=1e-10)
     # energy gradient by central differences at a random deformation
     rng = np.random.default_rng(5)
     x = X + rng.normal(scale=1e-4, size=X.shape)

@@ -117,6 +117,42 @@ def test_constant_pressure_gives_no_interior_force():
     assert np.all(force[low_x, 0] < 0.0)
 
 
+# --------------------------------------------------------------------------- viscosity, Eq. (7)
+@pytest.mark.parametrize("kernel_set,tol", [("cubic", 0.015), ("mueller2003", 0.03)])
+def test_viscous_force_is_mu_times_the_laplacian_of_v(kernel_set, tol):
+    """Eq. (7) on a lattice: in a quadratic velocity field the force density F_i / V_i of
+    an interior particle is mu lap v, the Navier-Stokes viscous term, in every component
+    (measured ratios 0.9916 with Brookshaw's Laplacian of the cubic spline, 0.9786 with
+    Müller's viscosity kernel: the lattice's discretisation error at H = 2d). A linear
+    field (uniform shear) has no viscous force. A lost factor 1/2 in the mean viscosity,
+    a flipped sign or a Laplacian of the wrong kernel fails it."""
+    ks = KERNEL_SETS[kernel_set]
+    d = 0.01
+    H = 2.0 * d
+    n = 12
+    x = lattice(n, d)
+    volume = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
+    start, index = brute_force_neighbors(x, H, 0)
+    mu = 1.0e-3  # Pa s
+    viscosity = np.full(len(x), mu)
+    c = x - x.mean(axis=0)
+    A = 3.0  # 1/(m s)
+    v = np.stack([A * (c ** 2).sum(axis=1), -A * c[:, 0] ** 2, A * c[:, 1] * c[:, 2]], axis=1)
+    lap_v = np.array([6.0 * A, -2.0 * A, 0.0])  # 1/(m s)
+    force = np.zeros_like(x)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, v, volume, viscosity, start, index,
+                    force)
+    inner = interior(x, d, n, 2)
+    got = force[inner] / volume[inner, None]  # N/m^3
+    assert np.abs(got - mu * lap_v).max() <= tol * mu * np.abs(lap_v).max()
+    # uniform shear and rotation plus a translation: no viscous force
+    v = np.stack([A * c[:, 2], A * c[:, 0] + 0.5, -A * c[:, 1]], axis=1)
+    force = np.zeros_like(x)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, v, volume, viscosity, start, index,
+                    force)
+    assert np.abs(force[inner] / volume[inner, None]).max() < 1e-10 * mu * A / d
+
+
 # --------------------------------------------------------------------------- equation of state
 C = 12.0
 C2 = C * C

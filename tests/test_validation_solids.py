@@ -130,7 +130,9 @@ def test_floating_block_immersion_depth_matches_archimedes(tmp_path):
 def test_heavy_sphere_initial_acceleration_includes_added_mass(tmp_path):
     """A sphere of density ratio 10, held fully submerged while the water settles, then
     released: its initial acceleration is g (rho_s - rho_f) / (rho_s + C_a rho_f) with
-    C_a = 0.5 (0.857 g), within 15%."""
+    C_a = 0.5 (0.857 g), within 10%, and nearer to it than to the 0.9 g of buoyancy
+    without added mass (5% away: a 15% band alone, physics.md's, could not tell them
+    apart). Measured 0.804 g (-6.2%; R = 4 d, and the tank's walls add to C_a)."""
     d, R = 0.02, 0.08
     text = """
 [simulation]
@@ -199,4 +201,6 @@ alpha = 0.1
     expected = g * (10000 - 1000) / (10000 + 0.5 * 1000)
     print(f"heavy sphere: a0 = {a:.3f} m/s^2 = {a / g:.3f} g vs {expected / g:.3f} g "
           f"({(a - expected) / expected:+.1%}); fell {-dz[-1] * 1000:.2f} mm")
-    assert abs(a - expected) / expected < 0.15
+    no_added_mass = g * (10000 - 1000) / 10000
+    assert abs(a - expected) / expected < 0.10
+    assert a < 0.5 * (expected + no_added_mass)

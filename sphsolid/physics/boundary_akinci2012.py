@@ -13,7 +13,7 @@ H = 2d and two sheets, a fluid particle one spacing above a flat wall sees 1.026
 (physics.md §6.1); at c = 10 v_max that 2.6% is a wall pressure several times the
 hydrostatic pressure of a tank, which lifts the fluid off the floor. We scale every V_b
 by the factor that gives that particle exactly rho0 (computed once per kernel, H/d and
-layer count by :func:`flat_wall_calibration`); ``tests/test_boundary.py`` checks it.
+layer count by :func:`flat_wall_calibration`); ``tests/test_density_boundary.py`` checks it.
 
 Safety net (Müller et al. 2003 style collision handling, physics.md §6.1): after each
 step a particle beyond a wall face is put back on the face and its normal velocity into

@@ -273,7 +273,11 @@ def _divergence_sums(kid, H, nb, i, q, x, volume, phase, field, mask, start, ind
 
 @njit(cache=True, parallel=True)
 def reproducing_divergence(kid, H, nb, x, volume, phase, field, mask, start, index, out):
-    """Eq. (12) applied to any vector field (the curvature is ``field = normal``).
+    """The paper's Eq. (12) as printed, applied to any vector field. The simulator does not
+    call it: its curvature (``curvature_force``) inverts Eq. (11)'s matrix in the tangent
+    plane instead (the module docstring, step 3). It is kept to show why:
+    ``tests/test_surface_tension.py`` measures Eq. (12)'s overestimate on a one-layer shell
+    with it, and checks the reproducing property below.
 
     For ``field = x`` (one phase) this returns exactly 3 wherever it is defined: the
     numerator and denominator are then the same sum. Where the denominator is above
@@ -304,8 +308,9 @@ def _w2(t, H):
 
 @njit(cache=True, inline="always")
 def _force_factor(k, v, lam):
-    """kappa (1 + kappa delta / 2)^2 / Lambda for the force of step 4, delta = V^(1/3) / 2
-    (the interface lies half a particle spacing beyond the particle layer). Guards for
+    """kappa (1 + kappa delta / 2)^2 / Lambda for the force of step 4, delta =
+    ``_INTERFACE_OFFSET`` V^(1/3) = 0.3 V^(1/3) (how far beyond the particle layer the
+    interface lies: a fitted constant, the module docstring's step 4). Guards for
     what particles cannot resolve: |kappa| at most that of a one-particle droplet,
     2 (4 pi / (3 V))^(1/3) = 3.22 / V^(1/3); 1 + kappa delta / 2 within [0.5, 1.5];
     Lambda at least ``_LAMBDA_MIN``."""
@@ -320,7 +325,9 @@ def _force_factor(k, v, lam):
 def curvature_force(kid, H, nb, x, volume, phase, normal, reliable, weight, stress_dir, delta,
                     start, index, kappa, area_norm, force, apply=True):
     """Steps 3 and 4: curvature kappa_i [1/m], the delta density per unit area Lambda_i
-    (``area_norm``, dimensionless) and ``force[i] += V_i kappa_i S_i / Lambda_i``.
+    (``area_norm``, dimensionless) and ``force[i] += omega_i V_i kappa_i (1 + kappa_i
+    delta / 2)^2 (S_i . n_i) n_i / Lambda_i`` (``_force_factor``; the module docstring's
+    step 4).
 
     The curvature is Eq. (11)'s corrected divergence with the matrix inverted in the
     tangent plane of n_i (see the module docstring):
@@ -427,7 +434,9 @@ def smoothed_normals(vkid, H, nb, x, volume, phase, reliable, weight, normal, st
 def smoothed_curvature_force(vkid, H, nb, x, volume, phase, reliable, weight, kappa, normal,
                              stress_dir, area_norm, start, index, kappa_s, force):
     """Shepard average of kappa over i's reliable same-phase neighbours (i included), then
-    ``force[i] += V_i kappa_s,i S_i / Lambda_i`` (``area_norm`` from ``curvature_force``)."""
+    the force of ``curvature_force`` with kappa_s,i in place of kappa_i: ``force[i] +=
+    omega_i V_i kappa_s,i (1 + kappa_s,i delta / 2)^2 (S_i . n_i) n_i / Lambda_i``
+    (``area_norm`` from ``curvature_force``)."""
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q

@@ -179,15 +179,18 @@ class Pressure:
         None, unit="m^2/s^2", doc="linear EOS k (= c^2); excludes speed_of_sound",
         lo=0.0, lo_open=True)
     expected_max_speed: Optional[float] = param(
-        None, unit="m/s", doc="default: max(sqrt(2 g h_fluid), initial and inflow speeds)",
+        None, unit="m/s", doc="default: max(sqrt(2 g h_fluid), initial speeds, each "
+        "emitter's speed + sqrt(2 g h_nozzle))",
         lo=0.0, lo_open=True)
     speed_factor: float = param(10.0, doc="c = speed_factor * expected_max_speed "
                                           "(10 keeps density errors near 1%)", lo=1.0, hi=1000.0)
     tait_exponent: float = param(7.0, doc="gamma of the Tait EOS", lo=1.0, hi=15.0)
     multiphase: str = param(
         "same_sound_speed", doc="same_sound_speed: every material has c (the paper; a "
-        "light material's stiffness rho0 c^2 is small); same_stiffness: every material has "
-        "the stiffness rho_max c^2 (light ones get a faster sound speed and a smaller dt)",
+        "light material's bulk modulus rho0 c^2 [Pa] is small); same_stiffness: every "
+        "material has the bulk modulus rho_max c^2 [Pa] (light ones get a faster sound speed "
+        "and a smaller dt). Stiffness here is a bulk modulus in Pa, not the stiffness "
+        "key's k = c^2 in m^2/s^2",
         choices=("same_sound_speed", "same_stiffness"))
     interface: str = param(
         "mean", doc="pair pressure between two fluids of different density: mean: "

@@ -6,8 +6,10 @@ The colour field of a set of particles is
 
 with the cubic spline kernel W of support radius H (``sphsolid.kernels``, H = support_ratio
 * d) and particle volumes ``V_j = m_j / rho_j`` [m^3]. Inside a body at rest c = 1 exactly
-(the masses are calibrated so that a lattice has its rest density), it falls to 0 within
-H of the last particles, and the surface is the level set ``c = iso``.
+with the default cubic kernel set (the masses are calibrated with the density kernel so
+that a lattice has its rest density; with ``kernel = "mueller2003"`` that kernel is
+poly6, so the cubic field's interior value is 0.990 at H = 2d), it falls to 0 within H of
+the last particles, and the surface is the level set ``c = iso``.
 
 Conventions (SI units throughout: positions, spacings and H in m, volumes in m^3):
 
