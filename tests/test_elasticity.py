@@ -152,3 +152,46 @@ def test_one_particle_thick_sheet_is_at_rest_and_rigid_motions_cost_nothing():
     xm[k, a] -= h
     fd = -(elastic_energy(rest, xp, lam_a, mu_a) - elastic_energy(rest, xm, lam_a, mu_a)) / (2 * h)
     assert f[k, a] == pytest.approx(fd, rel=1e-4, abs=1e-6 * np.abs(f).max())
+
+
+def test_a_compressed_solid_resists_through_its_elastic_bulk_modulus_and_the_eos():
+    """Virial of a uniformly scaled block (sum_i x_i . f_i = 3 p V for a uniform pressure
+    p): the elastic forces alone give p = K dv, K = E / (3 (1 - 2 nu)), within 2% in
+    compression and in tension (measured 0.9925 and 1.0075; St. Venant-Kirchhoff is
+    nonlinear at that order). The EOS pressure, which also acts between solid particles
+    (the deviation in ``elasticity_paper``'s docstring), adds in compression between 0.4
+    and 1 times rho0 c^2 dv (measured 0.589: the outer layers' kernel deficit keeps them
+    below rest density, so unpressurised) and nothing in tension (clamped at 0). With
+    duck_stream's duck (rho0 = 5000 kg/m^3, c = 38 m/s, E = 5e5 Pa, nu = 0.3) the EOS
+    part is 10 times the elastic one."""
+    from sphsolid.neighbors import brute_force_neighbors
+    from sphsolid.physics.density import NUMBER_DENSITY, compute_density
+    from sphsolid.physics.pressure_wcsph import EOS_MODELS, equation_of_state, pressure_force
+
+    rest, X = block((11, 11, 11))
+    n = len(X)
+    rho0, c, E, nu = 5000.0, 38.0, 5.0e5, 0.3
+    K = E / (3.0 * (1.0 - 2.0 * nu))
+    delta0 = lattice_sum(CUBIC, D, H)
+    mass, r0 = np.full(n, rho0 / delta0), np.full(n, rho0)
+    centre = X.mean(axis=0)
+    for s in (0.995, 1.005):
+        x = centre + (X - centre) * s
+        dv = s ** -3 - 1.0  # relative density change
+        volume = n * (s * D) ** 3
+        fe, *_ = forces(rest, x, E=E, nu=nu)
+        p_elastic = np.sum((x - centre) * fe) / (3.0 * volume)
+        assert p_elastic == pytest.approx(K * dv, rel=0.02)
+        start, index = brute_force_neighbors(x, H, 0)
+        rho, vol, p = np.zeros(n), np.full(n, 1.0 / delta0), np.zeros(n)
+        compute_density(NUMBER_DENSITY, CUBIC, H, 0, x, mass, r0, vol, start, index, rho)
+        equation_of_state(EOS_MODELS["linear"], c * c, 7.0, True, 0, rho, r0, p)
+        fp = np.zeros_like(x)
+        pressure_force(CUBIC, H, 0, x, vol, p, start, index, fp)
+        p_eos = np.sum((x - centre) * fp) / (3.0 * volume)
+        if s < 1.0:
+            assert 0.4 * rho0 * c * c * dv < p_eos < rho0 * c * c * dv
+            assert p_eos > 5.0 * p_elastic
+        else:
+            assert np.all(fp == 0.0)
+

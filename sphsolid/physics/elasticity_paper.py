@@ -29,6 +29,22 @@ finite-difference energy test and the cantilever period (Euler-Bernoulli) check 
 
 Elastic forces act only inside a body, over the rest neighbour lists; the coupling to
 fluids and other bodies is the pressure and viscosity of the ordinary passes (paper §3.2).
+
+*Deviation (pressure between solid particles):* the pressure, artificial-viscosity and
+viscosity passes act on every pair, solid-solid pairs included, as in Solenthaler et al.
+2007's unified model (density, pressure and viscosity summed over all neighbours whatever
+their material; physics.md §3.6) and the paper's own "special fluid constrained to solid
+deformation". The paper's §3.2 also says that F_solid-solid "is solved using Equation
+(4)", which read alone would leave solid pairs to the elastic force only. We keep the
+pressure there: a solid particle's P_i is what it pushes its fluid neighbours with, and
+it is set by the same number density (Eq. 5) whoever the neighbours are. The cost of the
+choice, measured in ``tests/test_elasticity.py`` (virial of a compressed block): with the
+default clamp of negative pressure the EOS adds to a solid, *in compression only*, a bulk
+stiffness of about ``rho0 c^2`` (0.59 of it on an 11^3 block, whose outer layers are
+below rest density; tension: none). On duck_stream that is 7.2e6 Pa against the duck's
+elastic K = E / (3 (1 - 2 nu)) = 4.2e5 Pa, on duck_sink 4.7e6 against 8.3e5: the ducks
+resist compression mostly through the EOS and stretching and shear through Eq. (4) alone.
+The cantilever validation has no pressure pass, so it tests Eq. (4) alone.
 """
 from __future__ import annotations
 
