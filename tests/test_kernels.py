@@ -203,10 +203,16 @@ def test_brookshaw_laplacian_reproduces_lap_r2():
 
 
 def test_brookshaw_matches_its_formula():
+    """physics.md §4.2's L = -2 r W'/(r^2 + 0.01 H^2), with W' taken by central differences
+    of the kernel's values (not the package's own dw, which the weight is made from)."""
     for q in RADII:
         r = q * H
-        expect = -2.0 * r * K.dw(K.CUBIC, r, H) / (r * r + 0.01 * H * H)
-        assert K.laplacian(K.BROOKSHAW, K.CUBIC, r, H) == pytest.approx(expect, rel=1e-14)
+        e = 1e-6 * H
+        dw_fd = (K.w(K.CUBIC, r + e, H) - K.w(K.CUBIC, r - e, H)) / (2.0 * e)
+        expect = -2.0 * r * dw_fd / (r * r + 0.01 * H * H)
+        scale = 2.0 * H * abs(K.dw(K.CUBIC, 0.5 * H, H)) / (0.26 * H * H)  # L at r = H/2
+        assert K.laplacian(K.BROOKSHAW, K.CUBIC, r, H) == pytest.approx(expect, rel=1e-6,
+                                                                        abs=1e-9 * scale)
     # finite at coincident points thanks to the regulariser (and 0 there: W'(0) = 0 for cubic)
     assert K.laplacian(K.BROOKSHAW, K.CUBIC, 0.0, H) == 0.0
 

@@ -289,3 +289,92 @@ def test_rayleigh_period_within_10_percent(rayleigh):
     at R/d = 10, fitted over the run's 2.3 periods. Müller 2003's is printed beside it."""
     rec, (T, lam, amp, rms) = rayleigh["paper_eq10"]
     assert abs(T / RAYLEIGH_T - 1.0) < 0.10
+
+
+# ------------------------------------------------------------------ wetting of a solid
+SESSILE = """
+[simulation]
+end_time = 0.5
+fps = 10
+particle_spacing = 0.001
+support_ratio = 2.5
+gravity = [0.0, 0.0, 0.0]
+[container]
+type = "floor"
+lower = [-0.02, -0.02, -0.004]
+upper = [0.02, 0.02, 0.03]
+[[materials]]
+name = "water"
+density = 1000.0
+kinematic_viscosity = 1.0e-4
+surface_tension = 0.0728
+[[materials]]
+name = "plate"
+kind = "solid"
+density = 1000.0
+youngs_modulus = 1.0e4
+poisson_ratio = 0.3
+[[bodies]]
+name = "plate"
+material = "plate"
+shape = "box"
+lower = [-0.016, -0.016, -0.003]
+upper = [0.016, 0.016, 0.0]
+hold_lower = [-0.02, -0.02, -0.004]
+hold_upper = [0.02, 0.02, 0.001]
+[[bodies]]
+name = "drop"
+material = "water"
+shape = "sphere"
+center = [0.0, 0.0, 0.0072]
+radius = 0.007
+[physics.pressure]
+eos = "linear"
+speed_of_sound = 3.0
+[physics.viscosity]
+[physics.elasticity]
+[physics.surface_tension]
+model = "paper_eq10"
+"""
+
+
+def sessile_drop(tmp_path, pair: float):
+    """A 7 mm water drop (R/d = 7) set on a held solid plate in zero gravity, after 0.5 s:
+    (footprint radius, top height) [m] above the plate's top layer."""
+    text = SESSILE
+    if pair > 0.0:
+        text += f'[[physics.surface_tension.pairs]]\nmaterials = ["water", "plate"]\n' \
+                f'coefficient = {pair}\n'
+    p = tmp_path / f"sessile_{pair}.toml"
+    p.write_text(text)
+    scene = load_scene(str(p))
+    sim = Simulation(scene, assemble(scene, str(p)))
+    sim.advance_to(0.5)
+    s = sim.state
+    x = s.x[s.moving]
+    plate, water = s.body[s.moving] == 0, s.body[s.moving] == 1
+    top_layer = x[plate, 2].max()
+    w = x[water]
+    first = w[w[:, 2] - top_layer < 1.5 * 1e-3]
+    foot = np.percentile(np.linalg.norm(first[:, :2] - w[:, :2].mean(axis=0), axis=1), 95)
+    return foot + 0.5e-3, w[:, 2].max() + 0.5e-3 - top_layer
+
+
+def test_a_water_solid_pair_coefficient_makes_water_bead_but_sets_no_young_angle(tmp_path):
+    """What the paper's model does at a solid, measured (it has no contact-angle model;
+    physics.md §7 gives none). With the pair coefficient sigma/2, for which Young's
+    relation would give 120 degrees, the drop beads: footprint 4.2 mm, an apparent angle
+    of 144 degrees from its volume (1452 particles of 1 mm^3) and footprint (a cap of 120
+    degrees would stand on 6.4 mm). With no pair coefficient (Young: 90 degrees) the drop's lowest layer
+    spreads over the plate as a film (7.2 mm at 0.5 s, 8.8 mm at 1 s) under a drop that
+    stays round (top 13.5-13.9 mm, 2R = 14 mm). Asserted: the pair coefficient shrinks the
+    footprint by at least 1.4 (measured 1.7) and leaves it within 3.5-5 mm; both drops
+    stay round."""
+    foot_pair, top_pair = sessile_drop(tmp_path, 0.0364)
+    foot_none, top_none = sessile_drop(tmp_path, 0.0)
+    print(f"sessile drop R = 7 mm: footprint {foot_pair * 1e3:.2f} mm with the pair "
+          f"coefficient sigma/2, {foot_none * 1e3:.2f} mm without; tops "
+          f"{top_pair * 1e3:.2f} and {top_none * 1e3:.2f} mm")
+    assert foot_none > 1.4 * foot_pair
+    assert 3.5e-3 < foot_pair < 5.0e-3
+    assert top_pair > 12.5e-3 and top_none > 12.5e-3

@@ -25,8 +25,13 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    i's own phase (grad_i W_ij points from i toward j). The split lets each interface carry
    its own coefficient: ``sigma_i,air`` (the material's ``surface_tension``) on G_free and
    ``sigma_ik`` (a ``[[physics.surface_tension.pairs]]`` entry) on G_k. Walls count as
-   particles in G_free and are never a phase of their own, so a wall is neutral (a 90°
-   contact angle when the pair coefficient is 0). At a density ratio of 1:10 the light
+   particles in G_free and are never a phase of their own. The model sets no contact
+   angle (neither does the paper): a solid's own ``surface_tension`` acts on the solid's
+   particles only, and a water-solid pair coefficient makes water bead without giving
+   Young's angle. Measured on a 7 mm sessile drop at R/d = 7
+   (``tests/test_validation_surface_tension.py``): sigma_pair = sigma/2 (Young: 120°)
+   beads at an apparent 144°, and with no pair coefficient (Young: 90°) the drop's lowest
+   layer spreads as a film under a round drop. At a density ratio of 1:10 the light
    side of an interface carries 1/11 of the delta function and the heavy side 10/11, so
    both get the same acceleration (the paper's "interfacial motion is mainly driven by the
    material with large rest density").
