@@ -168,5 +168,5 @@ def test_duck_stream_deforms_the_duck_which_recovers():
           f"t = {t[int(dent.argmax())]:.2f} s, {final * 1e3:.2f} mm at {t[-1]:.1f} s "
           f"(d = {D * 1e3:.0f} mm); water volume lost to compression {drift:.3%}")
     assert drift < 0.01
-    assert peak > 0.02 * D     # the jet dents it measurably
+    assert peak > 0.08 * D     # the jet dents it: measured 3.21 mm = 0.16 d (d = 20 mm)
     assert final < 0.5 * peak  # and it springs back

@@ -13,6 +13,8 @@ count as done but not in the rate.
 from __future__ import annotations
 
 import os
+import signal
+import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -67,10 +69,39 @@ class FrameProgress(Progress):
             self.last_print = now
 
 
+def _stop(signum, frame):  # a worker told to stop: unwind, so atomic writes clean up
+    raise SystemExit(128 + signum)
+
+
 def _init_worker(threads: int) -> None:
+    import signal
+
     import numba
 
+    # Ctrl-C reaches every process of the terminal's group: only the parent acts on it
+    # (it stops the workers below); SIGTERM from the parent unwinds the frame in hand
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop)
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _stop_workers(pool, grace: float = 10.0) -> None:
+    """Cancel the frames not started and end the workers now: SIGTERM (the frame in hand
+    unwinds and removes its temporary file; finished files are complete, every write
+    being a rename), then SIGKILL after ``grace`` seconds. ``shutdown(wait=False)``
+    alone left the pool's exit handler waiting on workers that had taken the same Ctrl-C
+    (a hang, found in review)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    deadline = time.monotonic() + grace
+    for p in procs:
+        p.join(max(0.0, deadline - time.monotonic()))
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
 
 
 def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> list[dict]:
@@ -94,7 +125,15 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
                                initializer=_init_worker, initargs=(threads,))
     try:
-        pending = {pool.submit(fn, k, threads=threads, **kwargs): k for k in frames}
+        # the workers start on the first submits: ignore Ctrl-C meanwhile, so that they
+        # inherit SIG_IGN and never take it before their initializer runs
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            pending = {pool.submit(fn, k, threads=threads, **kwargs): k for k in frames}
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -103,7 +142,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
                 results[k] = r
                 progress.frame_done(k, r.get("skipped", False))
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_workers(pool)
         raise
     pool.shutdown(wait=True)
     return [results[k] for k in frames]
