@@ -384,9 +384,10 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     scene = load_scene(out / "scene.toml")
     st = assemble(scene, out / "scene.toml").state
     st.density[st.n_boundary:] = m.point_data["density"][np.argsort(m.point_data["id"])]
-    for k in range(24):
+    for k in range(48):
         writer.write(k, k / 30, st)
-    cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2"]
+    # a fine grid, so that the frames take a while (about 0.4 s each)
+    cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.15"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env=dict(os.environ, PYTHONWARNINGS="ignore"))
     try:
@@ -412,6 +413,6 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     meshes = sorted((out / "meshes").iterdir())
     assert not [p for p in meshes if p.name.startswith(".")]  # no temporary files
     done = [p for p in meshes if p.name.startswith("water_") and p.suffix == ".ply"]
-    assert 2 <= len(done) < 24
+    assert 2 <= len(done) < 48
     for p in done:
         assert trimesh.load(p, process=False).is_watertight
