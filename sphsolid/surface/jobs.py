@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import os
 import signal
-import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -79,7 +78,9 @@ def _init_worker(threads: int) -> None:
     import numba
 
     # Ctrl-C reaches every process of the terminal's group: only the parent acts on it
-    # (it stops the workers below); SIGTERM from the parent unwinds the frame in hand
+    # (it stops the workers, _stop_workers); SIGTERM from the parent unwinds the frame in
+    # hand. A Ctrl-C in a worker's first moments, before this runs, ends that worker; the
+    # parent, which takes the same signal, then stops the others.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
@@ -125,15 +126,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
                                initializer=_init_worker, initargs=(threads,))
     try:
-        # the workers start on the first submits: ignore Ctrl-C meanwhile, so that they
-        # inherit SIG_IGN and never take it before their initializer runs
-        main = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-        try:
-            pending = {pool.submit(fn, k, threads=threads, **kwargs): k for k in frames}
-        finally:
-            if main:
-                signal.signal(signal.SIGINT, previous)
+        pending = {pool.submit(fn, k, threads=threads, **kwargs): k for k in frames}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
