@@ -357,3 +357,75 @@ def test_parallel_jobs_write_the_same_files(tmp_path, capsys):
             fa = (a / "meshes" / f"{name}_{k:05d}.ply").read_bytes()
             fb = (b / "meshes" / f"{name}_{k:05d}.ply").read_bytes()
             assert fa == fb
+
+
+def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) on ``sphsolid
+    mesh --jobs 2``: exit 130 with one line and no traceback, no worker left running, no
+    temporary file, and every mesh written is complete. Before the fix the parent waited
+    on workers that had taken the same signal: 20 s here, over 10 min in review."""
+    import signal
+    import time
+
+    from sphsolid.cli import EXIT_INTERRUPTED
+    from sphsolid.io.frames import FrameWriter
+
+    src = make_run(tmp_path)
+    out = tmp_path / "many"
+    out.mkdir()
+    shutil.copy(src / "scene.toml", out / "scene.toml")
+    writer = FrameWriter(out)
+    import meshio
+
+    m = meshio.read(src / "particles" / "frame_00000.vtu")
+    from sphsolid.assemble import assemble
+    from sphsolid.scene import load_scene
+
+    scene = load_scene(out / "scene.toml")
+    st = assemble(scene, out / "scene.toml").state
+    st.density[st.n_boundary:] = m.point_data["density"][np.argsort(m.point_data["id"])]
+    for k in range(48):
+        writer.write(k, k / 30, st)
+    # a fine grid, so that the frames take a while (48 frames: 12 s on 2 jobs)
+    cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.15"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, env=dict(os.environ, PYTHONWARNINGS="ignore"))
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            if len(list((out / "meshes").glob("water_*.ply"))) >= 2:
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "meshing ended before it could be interrupted"
+        os.killpg(proc.pid, signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=120)
+        waited = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == EXIT_INTERRUPTED, err
+    assert "interrupted" in err and "Traceback" not in err and "Exception" not in err
+    assert waited < 10.0, f"took {waited:.1f} s to stop"
+    left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout
+    assert left.strip() == "", "a worker outlived the command"
+    meshes = sorted((out / "meshes").iterdir())
+    assert not [p for p in meshes if p.name.startswith(".")]  # no temporary files
+    done = [p for p in meshes if p.name.startswith("water_") and p.suffix == ".ply"]
+    assert 2 <= len(done) < 48
+    for p in done:
+        assert trimesh.load(p, process=False).is_watertight
+
+
+def test_in_process_meshing_keeps_ctrl_c(tmp_path):
+    """``--jobs 1`` meshes in the command's own process: it must not take on the workers'
+    SIGINT policy (an earlier version of the fix set SIG_IGN there, so that Ctrl-C did
+    nothing, in this process and in every child it started afterwards)."""
+    import signal
+
+    before = signal.getsignal(signal.SIGINT)
+    out = make_run(tmp_path / "in_process")
+    assert main(["mesh", str(out), "--jobs", "1", "--quiet"]) == EXIT_OK
+    assert signal.getsignal(signal.SIGINT) is before
+

@@ -72,18 +72,24 @@ def _stop(signum, frame):  # a worker told to stop: unwind, so atomic writes cle
     raise SystemExit(128 + signum)
 
 
-def _init_worker(threads: int) -> None:
-    import signal
-
+def _set_threads(threads: int) -> None:
     import numba
 
-    # Ctrl-C reaches every process of the terminal's group: only the parent acts on it
-    # (it stops the workers, _stop_workers); SIGTERM from the parent unwinds the frame in
-    # hand. A Ctrl-C in a worker's first moments, before this runs, ends that worker; the
-    # parent, which takes the same signal, then stops the others.
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+
+
+def _init_worker(threads: int) -> None:
+    """A pool worker's set-up. Never call it in the command's own process: Ctrl-C would
+    then be ignored there (``--jobs 1`` runs the frames in-process with
+    :func:`_set_threads` only).
+
+    Ctrl-C reaches every process of the terminal's group: only the parent acts on it (it
+    stops the workers, :func:`_stop_workers`); SIGTERM from the parent unwinds the frame in
+    hand. A Ctrl-C in a worker's first moments, before this runs, ends that worker; the
+    parent, which takes the same signal, then stops the others."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _stop)
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    _set_threads(threads)
 
 
 def _stop_workers(pool, grace: float = 10.0) -> None:
@@ -116,7 +122,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
     results = {}
     if jobs == 1:
         threads = cores()
-        _init_worker(threads)
+        _set_threads(threads)
         for k in frames:
             r = fn(k, threads=threads, **kwargs)
             results[k] = r
