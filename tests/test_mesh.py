@@ -7,6 +7,7 @@ written as ``sphsolid run`` writes it; a second frame moves the solid rigidly.
 from __future__ import annotations
 
 import atexit
+import json
 import functools
 import math
 import os
@@ -429,3 +430,32 @@ def test_in_process_meshing_keeps_ctrl_c(tmp_path):
     assert main(["mesh", str(out), "--jobs", "1", "--quiet"]) == EXIT_OK
     assert signal.getsignal(signal.SIGINT) is before
 
+
+
+def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
+    """``sphsolid run --overwrite`` writes the frames again but leaves ``meshes/``: the
+    record of each frame holds the particle file it was made from (name, size, mtime),
+    and a changed file is meshed again while an unchanged one is skipped. Before, both
+    were 'already meshed' and the old meshes stayed (found in review, session 12)."""
+    import meshio
+
+    out = make_run(tmp_path)
+    assert run_mesh(capsys, out)[0] == EXIT_OK
+    duck1 = (out / "meshes" / "duck_00001.ply").read_bytes()
+    water0 = (out / "meshes" / "water_00000.ply").stat().st_mtime_ns
+    # frame 1 written again with the duck 3 cm higher, as a new run would write it
+    f1 = out / "particles" / "frame_00001.vtu"
+    m = meshio.read(f1)
+    from sphsolid.state import Kind
+
+    solid = m.point_data["kind"] == int(Kind.SOLID)
+    assert solid.any()
+    m.points[solid, 2] += 0.03
+    meshio.write(f1, m)
+    rc = main(["mesh", str(out), "--jobs", "1"])
+    err = capsys.readouterr().err
+    assert rc == EXIT_OK and "1 frames meshed, 1 already meshed" in err, err
+    assert (out / "meshes" / "duck_00001.ply").read_bytes() != duck1
+    assert (out / "meshes" / "water_00000.ply").stat().st_mtime_ns == water0
+    rec = json.loads((out / "meshes" / "frame_00001.json").read_text())
+    assert rec["source"]["bytes"] == f1.stat().st_size

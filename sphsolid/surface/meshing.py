@@ -239,10 +239,23 @@ def frame_record(run: RunOutput, k: int):
         return None
 
 
+def source_stamp(run: RunOutput, k: int) -> dict:
+    """What the meshes of frame k were made from: the particle file's name, size and
+    modification time. A run written again (``sphsolid run --overwrite``, or a frame
+    replaced by hand) changes it, so its frames are meshed again and rendered again (the
+    picture is current only while newer than the record); before, the old meshes were
+    kept as 'already meshed' (found in review, session 12)."""
+    st = Path(run.frames[k]).stat()
+    return {"file": Path(run.frames[k]).name, "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
+
+
 def frame_is_meshed(run: RunOutput, k: int, settings: Settings | None) -> bool:
-    """The frame has a complete record (with these settings, unless ``settings`` is None)."""
+    """The frame has a complete record of the current particle file (with these settings,
+    unless ``settings`` is None)."""
     rec = frame_record(run, k)
     if rec is None or (settings is not None and rec.get("settings") != settings.as_dict()):
+        return False
+    if rec.get("source") != source_stamp(run, k):
         return False
     return all(run.mesh_path(m["name"], k, ext).is_file()
                for m in rec.get("meshes", ()) for ext in ("ply", "obj", "inc"))
@@ -275,5 +288,5 @@ def mesh_frame(out, k: int, settings: Settings, force: bool = False,
             for ext in ("ply", "obj", "inc"):
                 run.mesh_path(ph.name, k, ext).unlink(missing_ok=True)
     write_json(run.record_path(k), {"frame": k, "settings": settings.as_dict(),
-                                           "meshes": meshes})
+                                           "source": source_stamp(run, k), "meshes": meshes})
     return {"frame": k, "skipped": False, "meshes": meshes}
