@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import math
 import shutil
-import signal
 import sys
 from pathlib import Path
 
@@ -147,7 +146,10 @@ def cmd_run(args) -> int:
     from .simulation import Run, Simulation, frame_times
     from .step import Unstable
 
+    from .io import interrupt
+
     scene, asm = _load(args)
+    interrupt.check()  # a stop swallowed while libraries were imported
     _set_threads(args.threads if args.threads is not None else scene.simulation.threads)
     out = Path(args.out or scene.output.dir)
     resume = None
@@ -170,7 +172,6 @@ def cmd_run(args) -> int:
                      f"passes: {', '.join(sim.pass_names)}")
     for note in density_ratio_notes(scene):
         progress.message(f"note: {note}")
-    previous = signal.signal(signal.SIGTERM, _sigterm)
     run = None
     try:
         run = Run(sim, out, dump_scene(scene), progress, resume=resume)
@@ -196,14 +197,8 @@ def cmd_run(args) -> int:
     except OSError as exc:
         _err(f"cannot write output: {exc}")
         return EXIT_OUTPUT
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     progress.message(run.summary())
     return EXIT_OK
-
-
-def _sigterm(signum, frame):
-    raise KeyboardInterrupt
 
 
 def cmd_keys(args) -> int:
@@ -300,9 +295,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     from .scene import SceneError
 
+    from .io import interrupt
+
     args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except SceneError as exc:
-        _err(str(exc))
-        return EXIT_SCENE
+    with interrupt.handled():
+        try:
+            return args.func(args)
+        except SceneError as exc:
+            _err(str(exc))
+            return EXIT_SCENE
+        except KeyboardInterrupt:  # before a command's own handling (start-up): no output yet
+            _err("interrupted before any frame was written")
+            return EXIT_INTERRUPTED

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import __version__
 from . import checkpoint
+from .io import interrupt
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
 from .neighbors import CellList
@@ -299,6 +300,7 @@ class Run:
                 self._frame(k)
                 if self.progress:
                     self.progress.update(k, sim.t, sim.dt, sim.steps, final=(k == n))
+                interrupt.check()  # a stop a library swallowed (io/interrupt.py)
         except Unstable as exc:
             self.status = "unstable"
             ids = exc.ids[:1000]

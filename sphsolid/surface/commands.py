@@ -24,11 +24,9 @@ def _render_one(k, threads, out, width, height, antialias, force):
 
 
 def _guarded(body):
-    import signal
-
     from .. import cli
 
-    previous = signal.signal(signal.SIGTERM, cli._sigterm)  # SIGTERM stops like Ctrl-C
+    # SIGTERM stops like Ctrl-C: cli.main runs every command under io.interrupt.handled
     try:
         return body(cli)
     except InputError as exc:
@@ -43,8 +41,6 @@ def _guarded(body):
     except OSError as exc:
         cli._err(f"cannot write output: {exc}")
         return cli.EXIT_OUTPUT
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _jobs(args) -> int:

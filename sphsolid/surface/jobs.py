@@ -18,6 +18,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
 
+from ..io import interrupt
 from ..io.progress import Progress, _fmt_eta
 
 
@@ -127,6 +128,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
             r = fn(k, threads=threads, **kwargs)
             results[k] = r
             progress.frame_done(k, r.get("skipped", False))
+            interrupt.check()
         return [results[k] for k in frames]
     threads = max(1, cores() // jobs)
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
@@ -140,6 +142,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
                 r = fut.result()  # re-raises the worker's exception
                 results[k] = r
                 progress.frame_done(k, r.get("skipped", False))
+            interrupt.check()
     except BaseException:
         _stop_workers(pool)
         raise

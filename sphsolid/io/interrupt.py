@@ -1,0 +1,44 @@
+"""Ctrl-C and SIGTERM for the commands: both stop a command the same way (exit 130, one
+line, finished frames kept), from its first moment on.
+
+While a command runs (:func:`handled`), SIGINT and SIGTERM raise ``KeyboardInterrupt``
+and are also latched. Some libraries catch ``BaseException`` around their optional
+imports (trimesh does), and so swallowed a Ctrl-C that came while they were being
+imported: ``sphsolid run`` stopped 1.5 s after its start went on to finish its run with
+exit 0 (found in review, session 12). :func:`check`, called at safe points (after the
+scene is loaded, after every frame), raises the latched stop again.
+"""
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+
+_caught: list[int] = []
+
+
+def _stop(signum, frame):
+    _caught.append(signum)
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def handled():
+    """SIGINT and SIGTERM stop the command (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _caught.clear()
+    before = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
+        _caught.clear()
+
+
+def check() -> None:
+    """Raise ``KeyboardInterrupt`` if a stop signal came and was swallowed since."""
+    if _caught:
+        raise KeyboardInterrupt

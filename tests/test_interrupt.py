@@ -1,0 +1,61 @@
+"""Stopping a command (sphsolid/io/interrupt.py): Ctrl-C and SIGTERM stop every command
+the same way from its first moment, and a stop that a library swallowed is raised again
+at the next safe point."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from sphsolid.cli import EXIT_INTERRUPTED
+from sphsolid.io import interrupt
+
+
+def test_a_swallowed_stop_is_raised_again_at_the_next_check():
+    """As trimesh's optional imports do: a handler that catches BaseException eats the
+    KeyboardInterrupt; check() raises it again. Outside ``handled`` the handlers are the
+    caller's again and nothing is latched."""
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    with interrupt.handled():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                os.kill(os.getpid(), sig)
+                time.sleep(0.5)  # the handler runs here
+            except BaseException:  # noqa: B036 - the library's swallowing, on purpose
+                pass
+            with pytest.raises(KeyboardInterrupt):
+                interrupt.check()
+            interrupt._caught.clear()
+        interrupt.check()  # nothing latched: no raise
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+    interrupt.check()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_stopped_during_start_up(tmp_path, sig):
+    """A signal 0.8 s after ``sphsolid run`` starts (duck_stream's start-up, the duck mesh
+    sampled, takes about 2.5 s with a warm cache): exit 130 with one line and no
+    traceback. Before, SIGINT there printed numba's or trimesh's traceback, or was lost
+    (the run finished, exit 0), and SIGTERM ended the process with 143 and no word."""
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "sphsolid", "run", "scenes/duck_stream.toml", "--out",
+           str(out), "--threads", "1", "--quiet", "--set", "simulation.end_time=0.1"]
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    try:
+        time.sleep(0.8)
+        assert proc.poll() is None
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == EXIT_INTERRUPTED, err
+    assert "interrupted" in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1, err
