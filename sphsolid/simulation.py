@@ -295,6 +295,8 @@ class Run:
                 self._frame(0)
             elif self.writer is not None and not (self.out / "walls.vtu").exists():
                 self.writer.write_walls(sim.state)
+            if self.progress:
+                self.progress.start(sim.t, sim.steps)
             for k in range(max(self.first, 1), n + 1):
                 sim.advance_to(times[k])
                 self._frame(k)

@@ -33,6 +33,13 @@ class Progress:
         self.rate = None  # simulated s per wall s, smoothed
         self.last = (self.t0, 0.0, 0)
 
+    def start(self, t: float, steps: int) -> None:
+        """Rates count from here: simulated time ``t`` and ``steps`` done now (a resumed
+        run starts at its checkpoint; without this its first line read 2731 steps/s for
+        ~340, the steps before the checkpoint counted as done in the resumed run's
+        wall time: found in review, session 12)."""
+        self.last = (time.perf_counter(), t, steps)
+
     def update(self, frame: int, t: float, dt: float, steps: int, final: bool = False) -> None:
         now = time.perf_counter()
         wall0, t_prev, steps_prev = self.last

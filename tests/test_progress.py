@@ -1,0 +1,55 @@
+"""Progress lines (sphsolid/io/progress.py): plain lines off a terminal, at most one per
+interval and always the last, with rates and an ETA that count from the run's start (a
+resumed run's too). A fake clock makes the figures exact."""
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from sphsolid.io import progress as prog
+
+
+class Clock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    c = Clock()
+    monkeypatch.setattr(prog.time, "perf_counter", c)
+    return c
+
+
+def test_plain_lines_at_most_one_per_interval_with_an_eta(clock):
+    out = io.StringIO()  # not a terminal
+    p = prog.Progress(10, 1.0, stream=out, interval=5.0)
+    p.start(0.0, 0)
+    for k in range(1, 11):
+        clock.now += 2.0  # 2 s of wall time and 100 steps per 0.1 s simulated
+        p.update(k, 0.1 * k, 1e-3, 100 * k, final=(k == 10))
+    lines = out.getvalue().splitlines()
+    assert "\r" not in out.getvalue()
+    # k = 1 (first), then every 5 s of wall time: k = 4, 7, 10 (the last always)
+    assert [ln.split()[1] for ln in lines] == ["1/10", "4/10", "7/10", "10/10"]
+    assert "50 steps/s" in lines[0]
+    assert "ETA 00:18" in lines[0]  # 0.9 s left at 0.05 simulated s per wall s
+    assert "ETA 00:00" in lines[-1]
+
+
+def test_a_resumed_run_counts_its_rates_from_the_checkpoint(clock):
+    """Resumed at t = 0.6 s after 6,000 steps: the first line gives the resumed run's own
+    rate (100 steps in 2 s = 50 steps/s) and an ETA from it, not 6,100 steps in 2 s."""
+    out = io.StringIO()
+    p = prog.Progress(10, 1.0, stream=out)
+    clock.now += 30.0  # set-up and restore
+    p.start(0.6, 6000)
+    clock.now += 2.0
+    p.update(7, 0.7, 1e-3, 6100)
+    line = out.getvalue().splitlines()[0]
+    assert "50 steps/s" in line, line
+    assert "ETA 00:06" in line, line  # 0.3 s left at 0.05 s per wall s
