@@ -293,9 +293,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from .scene import SceneError
-
     from .io import interrupt
+    from .scene import SceneError
 
     args = build_parser().parse_args(argv)
     with interrupt.handled():
@@ -307,3 +306,11 @@ def main(argv=None) -> int:
         except KeyboardInterrupt:  # before a command's own handling (start-up): no output yet
             _err("interrupted before any frame was written")
             return EXIT_INTERRUPTED
+        except BrokenPipeError:
+            # the reader of our standard output left (``sphsolid keys | head``): stop
+            # quietly; what is still buffered goes to /dev/null, not into a traceback
+            import os
+
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return EXIT_OK

@@ -59,3 +59,18 @@ def test_stopped_during_start_up(tmp_path, sig):
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1, err
+
+
+def test_output_piped_into_a_reader_that_leaves_early():
+    """``sphsolid keys | head -1``: the first line, then a quiet exit 0 (before: a
+    BrokenPipeError traceback and exit 1 in 3 of 6 tries)."""
+    for _ in range(3):
+        proc = subprocess.Popen([sys.executable, "-m", "sphsolid", "keys"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        first = proc.stdout.readline()
+        proc.stdout.close()  # the reader leaves
+        err = proc.stderr.read().decode()
+        proc.wait(timeout=60)
+        assert first.strip()
+        assert proc.returncode == 0, err
+        assert "Traceback" not in err and "Error" not in err, err
