@@ -4,7 +4,7 @@ Exit codes (also in the README):
 
 == =============================================================
 0  success
-2  usage error (unknown command or option)
+2  usage error (unknown command or option, or a meaningless option value)
 3  invalid scene: bad key, value, mesh or geometry; nothing was run
 4  the simulation went unstable; finished frames stay readable
 5  output folder problem (holds another run; cannot write)
@@ -230,6 +230,40 @@ def cmd_render(args) -> int:
     return render_command(args)
 
 
+def _count(lowest: int):
+    """argparse type: a whole number >= ``lowest`` (else a usage error, exit 2)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < lowest:
+            raise argparse.ArgumentTypeError(f"{value} is below {lowest}")
+        return value
+    return parse
+
+
+def _non_negative(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0.0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text} is not a finite number >= 0")
+    return value
+
+
+def _frame_range(text: str) -> str:
+    """argparse type for --frames: A:B, A:, :B or K with whole numbers (the range itself is
+    checked against the run's frames later)."""
+    import re
+
+    if not re.fullmatch(r"\s*(\d+\s*:\s*\d*|:\s*\d+|\d+)\s*", text):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected A:B, A:, :B or K "
+                                         f"(frame numbers)")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphsolid", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -242,7 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run a scene, writing frames to OUT")
     scene_args(r)
     r.add_argument("--out", help="output folder (default: the scene's output.dir)")
-    r.add_argument("--threads", type=int, help="Numba threads (default: scene, else all cores)")
+    r.add_argument("--threads", type=_count(0),
+                   help="Numba threads, 0 for all cores (default: the scene's "
+                        "simulation.threads, else all cores)")
     again = r.add_mutually_exclusive_group()
     again.add_argument("--overwrite", action="store_true", help="replace a run already in OUT")
     again.add_argument("--resume", action="store_true",
@@ -259,9 +295,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     def frames_args(sp):
         sp.add_argument("out", help="output folder of a run (sphsolid run ... --out OUT)")
-        sp.add_argument("--frames", metavar="A:B",
+        sp.add_argument("--frames", metavar="A:B", type=_frame_range,
                         help="frames A..B-1 (A:, :B or one frame K; default: all)")
-        sp.add_argument("--jobs", type=int, default=0,
+        sp.add_argument("--jobs", type=_count(0), default=0,
                         help="frames in parallel (default: one per core)")
         sp.add_argument("--force", action="store_true",
                         help="redo frames already done (default: skip them, so a stopped "
@@ -282,9 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.set_defaults(func=cmd_mesh)
     rd = sub.add_parser("render", help="POV-Ray pictures per frame: OUT/render/frame_NNNNN.png")
     frames_args(rd)
-    rd.add_argument("--width", type=int, default=640, help="pixels (default 640)")
-    rd.add_argument("--height", type=int, default=480, help="pixels (default 480)")
-    rd.add_argument("--antialias", type=float, default=0.0, metavar="THRESHOLD",
+    rd.add_argument("--width", type=_count(1), default=640, help="pixels (default 640)")
+    rd.add_argument("--height", type=_count(1), default=480, help="pixels (default 480)")
+    rd.add_argument("--antialias", type=_non_negative, default=0.0, metavar="THRESHOLD",
                     help="POV-Ray adaptive anti-aliasing threshold, e.g. 0.3 (default 0: off)")
     rd.add_argument("--video", action="store_true",
                     help="also join the frames into OUT/render/video.mp4 with ffmpeg")

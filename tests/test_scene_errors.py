@@ -136,6 +136,28 @@ def test_usage_error_exits_2(capsys):
     assert exc.value.code == cli.EXIT_USAGE
 
 
+@pytest.mark.parametrize("argv", [
+    ["run", "scenes/duck_stream.toml", "--threads", "-4"],
+    ["run", "scenes/duck_stream.toml", "--threads", "two"],
+    ["mesh", "OUT", "--jobs", "-1"],
+    ["mesh", "OUT", "--frames", "abc"],
+    ["mesh", "OUT", "--frames", "3:x"],
+    ["render", "OUT", "--antialias", "-1"],
+    ["render", "OUT", "--antialias", "nan"],
+    ["render", "OUT", "--width", "0"],
+])
+def test_bad_option_values_are_usage_errors(argv, capsys):
+    """Option values that cannot mean anything are refused by the parser (exit 2, the
+    option named), before any file is read. Before, --threads -4 ran on one thread,
+    --jobs -1 ran 'up to 2 jobs', --antialias -1 rendered, and --frames abc gave exit 3,
+    the invalid-scene code (found in review, session 12)."""
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == cli.EXIT_USAGE
+    err = capsys.readouterr().err
+    assert f"argument {argv[2]}" in err and "Traceback" not in err, err
+
+
 # --------------------------------------------------------------------------- bad keys and values
 def test_unknown_top_level_key(write, capsys):
     path = write(scene_text(extra='[outptu]\ndir = "x"\n'))
