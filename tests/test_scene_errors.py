@@ -234,15 +234,22 @@ def test_missing_scene_file(tmp_path, capsys):
 
 
 def test_set_bad_key(write, capsys):
+    """A fault in a --set value is named as that --set, not as a key of the file."""
     path = write(scene_text())
-    assert_scene_error(capsys, path, "simulation.ned_time", "unknown key", "did you mean 'end_time'",
+    assert_scene_error(capsys, path, "simulation.ned_time", "unknown key",
+                       "did you mean 'end_time'", "(given by --set simulation.ned_time=1)",
                        argv=("--set", "simulation.ned_time=1"))
 
 
 def test_set_bad_value(write, capsys):
     path = write(scene_text())
     assert_scene_error(capsys, path, "simulation.fps", "must be > 0",
-                       argv=("--set", "simulation.fps=-3"))
+                       "(given by --set simulation.fps=-3)", argv=("--set", "simulation.fps=-3"))
+    line = assert_scene_error(capsys, path, "materials[0].density", "must be > 0",
+                              "(given by --set materials[0].density=-5)",
+                              argv=("--set", "simulation.fps=30", "--set",
+                                    "materials[0].density=-5"))
+    assert "simulation.fps=30" not in line
 
 
 def test_set_without_equals(write, capsys):

@@ -357,14 +357,26 @@ def load_scene(path, overrides: list[str] | tuple = ()) -> Scene:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(path, "", f"not valid TOML: {exc}") from None
+    given = {}  # key path -> the --set that gave it
     for ov in overrides:
         try:
             parts, value = parse_override(ov)
             apply_override(data, parts, value)
         except (ValueError, TypeError, KeyError) as exc:
             raise SceneError(path, f"--set {ov}", str(exc)) from None
-    scene = from_dict(Scene, data, [], path)
-    return _cross_check(scene, path, path.parent)
+        given[_fmt_path(parts)] = ov
+    try:
+        scene = from_dict(Scene, data, [], path)
+        return _cross_check(scene, path, path.parent)
+    except SceneError as exc:
+        # a fault in a value the command line gave names the --set that gave it (found in
+        # review: 'scene.toml: simulation.endtime: unknown key' for --set
+        # simulation.endtime=1 read as a key of the file)
+        for key, ov in given.items():
+            if exc.key == key or exc.key.startswith((key + ".", key + "[")):
+                raise SceneError(exc.file, exc.key,
+                                 f"{exc.message} (given by --set {ov})") from None
+        raise
 
 
 # --------------------------------------------------------------------------- writing
