@@ -154,6 +154,9 @@ def cmd_run(args) -> int:
     out = Path(args.out or scene.output.dir)
     resume = None
     try:
+        if out.exists() and not out.is_dir():
+            raise NotADirectoryError(f"--out {out} is a file, not a folder; choose another "
+                                     f"--out")
         resume = _checkpoint_to_resume(out) if args.resume else None
         if resume is None:
             _prepare_out(out, args.overwrite)

@@ -373,6 +373,19 @@ def restore_threads():
     numba.set_num_threads(n)
 
 
+def test_out_that_is_a_file(write, tmp_path, capsys, restore_threads):
+    """--out naming a file: exit 5 and a line that says so (before: '[Errno 17] File
+    exists'); the file is left as it was."""
+    path = write(scene_text())
+    out = tmp_path / "afile"
+    out.write_text("mine")
+    for extra in ((), ("--resume",), ("--overwrite",)):
+        rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", *extra)
+        assert rc == EXIT_OUTPUT
+        assert err.count("\n") == 1 and "is a file, not a folder" in err and str(out) in err
+    assert out.read_text() == "mine"
+
+
 def test_run_into_folder_holding_a_run(write, tmp_path, capsys, restore_threads):
     path = write(scene_text())
     out = tmp_path / "out"
