@@ -72,16 +72,24 @@ def check_contained(sim):
 
 
 def test_duck_sink_reaches_the_bottom_and_rests_with_no_water_inside():
+    """The duck lands by 1 s and then stays on the bottom: its mean height moves less
+    than 0.1 d over the last second (measured 0.035 d). It does not come to the rest
+    physics.md §9.9 guesses (v < 0.01 m/s): the 25 J its fall gives the water stay in the
+    tank's sloshing, which weak artificial viscosity (alpha = 0.05) and free-slip walls
+    hardly damp (water kinetic plus potential energy 31.0-32.6 J from 1.6 s to 4 s; kinetic
+    1.1-2.7 J), and the waves rock the duck: mean speed 0.008-0.06 m/s up to 6 s
+    (session 12). The speed bound is 0.05 m/s at 2.5 s (measured 0.046)."""
     scene, sim = make_sim("duck_sink.toml", ["simulation.end_time=2.5"])
     s = sim.state
     duck = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
     water = s.n_boundary + np.nonzero(s.body[s.moving] == 0)[0]
     X = s.x[duck].copy()
     v0 = sum_volume(s, water)
-    speeds = []
+    speeds, heights = [], []
     for k in range(1, 26):
         sim.advance_to(0.1 * k)
         speeds.append(float(np.linalg.norm(s.v[duck].mean(axis=0))))
+        heights.append(float(s.x[duck, 2].mean()))
     check_contained(sim)
     drift = compression_loss(s, water)
     raw = sum_volume(s, water) / v0 - 1.0
@@ -96,10 +104,12 @@ def test_duck_sink_reaches_the_bottom_and_rests_with_no_water_inside():
     inside = winding_numbers(s.x[water], shrunk @ R.T + t, f) > 0.5
     print(f"duck_sink: lowest duck particle {bottom * 100:.2f} cm above the floor, duck speed "
           f"{speeds[-1]:.4f} m/s at {sim.t:.1f} s (max {max(speeds):.2f}), water inside "
-          f"{int(inside.sum())}, water volume lost to compression {drift:.3%} "
+          f"{int(inside.sum())}, height range over the last second "
+          f"{np.ptp(heights[-11:]) / D:.3f} d, water volume lost to compression {drift:.3%} "
           f"(sum m/rho {raw:+.2%}), shape error "
           f"{shape_error(X, s.x[duck]) / D:.2f} d")
     assert bottom < 1.5 * D
+    assert np.ptp(heights[-11:]) < 0.1 * D  # on the bottom from 1.5 s to 2.5 s
     assert speeds[-1] < 0.05
     assert inside.sum() == 0
     assert drift < 0.01
