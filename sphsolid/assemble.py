@@ -241,6 +241,9 @@ def assemble(scene, file="") -> Assembly:
                          "the Young's modulus is too large for the density")
     emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0)
                 for k, e in enumerate(scene.emitters)]
+    for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too (review:
+        # an emitter-only fluid's viscosity was left out of the viscous time-step limit)
+        nu_max = max(nu_max, materials[e.material][1].kinematic_viscosity)
     walled = np.ones((3, 2), dtype=np.bool_)
     if c.type == "floor":
         walled[:] = False

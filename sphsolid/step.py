@@ -144,6 +144,11 @@ class PressureForce(Pass):
                        sim.start, sim.index, s.force)
 
     def dt_limits(self, sim, v_max, a_max):
+        # physics.md §4.2's graphics form divides by c (1 + 0.6 alpha) as well: left out,
+        # as in PySPH's cfl h / (c + v). At the shipped alpha <= 0.1 that factor is at most
+        # 6%; at large alpha the artificial viscosity's own viscous limit binds (alpha >
+        # 3.1); the hard cases at alpha = 2 (tests/test_hard_cases.py) run at up to 2.2x
+        # that form's step and stay stable.
         return (("acoustic_cfl", sim.rule.cfl * sim.h / (self.c + v_max)),)
 
 
@@ -171,6 +176,10 @@ class Viscosity(Pass):
                         s.v, s.volume, s.viscosity, sim.start, sim.index, s.force)
 
     def dt_limits(self, sim, v_max, a_max):
+        # nu_max: the largest material kinematic viscosity. Between materials Eq. (7)'s
+        # (mu_i + mu_j) / 2 gives i an effective (mu_i + mu_j) / (2 rho_i), which can exceed
+        # it (a duck_float duck particle next to water: 5.5x); it does not bind in any
+        # shipped scene (duck_float: 2e-3 s against the acoustic 1.8e-4 s).
         if self.nu_max > 0.0:
             return (("viscous", sim.rule.viscous_factor * sim.h * sim.h / self.nu_max),)
         return ()
@@ -266,7 +275,13 @@ class ElasticStress(Pass):
         stvk_stress(self.F, r.Q, self.lam, self.mu, self.P, self.psi)
 
     def dt_limits(self, sim, v_max, a_max):
-        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it (§4.2)
+        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it (§4.2).
+        # A solid also carries the EOS pressure (elasticity_paper's docstring), so its
+        # compressive waves run at about sqrt(c^2 + c_p^2), not max(c, c_p) as the acoustic
+        # and elastic limits take together: the effective CFL number is then up to 1.16 x
+        # 0.4 = 0.46 (duck_float; duck_sink 1.13x, duck_stream 1.05x). Kept, measured
+        # stable: at 0.6 the duck scenes ran whole without trouble (README, Performance);
+        # taking the sum would cost duck_sink 13% more steps.
         return (("elastic", sim.rule.cfl * sim.h / (self.p_wave + v_max)),)
 
 
@@ -533,6 +548,10 @@ def build_passes(scene, asm):
     if fuse:
         # one traversal for both (the costliest pair of force loops); the viscosity then
         # follows them, where otherwise it comes between (a different order of summation)
+        # the artificial viscosity takes the base c even with same_stiffness, where the
+        # light phase's own sound speed is c_fast: its damping there is sqrt(rho_max /
+        # rho_min) weaker than Monaghan's for that phase (the hard cases with
+        # same_stiffness run with it: tests/test_hard_cases.py)
         forces[-1] = PressureAndArtificialViscosity(
             forces[-1], ArtificialViscosity(ph.artificial_viscosity.alpha, c))
     if ph.viscosity is not None:

@@ -134,7 +134,7 @@ layers = {layers}
 
 [[materials]]
 name = "water"
-density = 1000.0
+density = {rho0}
 
 [[bodies]]
 name = "water"
@@ -148,10 +148,11 @@ speed_of_sound = 20.0
 """
 
 
-def box_scene(tmp_path, d=0.02, ratio=2.0, kernel="cubic", layers=2, wx=0.2, wy=0.16):
+def box_scene(tmp_path, d=0.02, ratio=2.0, kernel="cubic", layers=2, wx=0.2, wy=0.16,
+              rho0=1000.0):
     p = tmp_path / "box.toml"
     p.write_text(textwrap.dedent(BOX_SCENE.format(d=d, ratio=ratio, kernel=kernel, layers=layers,
-                                                  wx=wx, wy=wy)), encoding="utf-8")
+                                                  wx=wx, wy=wy, rho0=rho0)), encoding="utf-8")
     scene = load_scene(p)
     return scene, assemble(scene, p)
 
@@ -225,6 +226,24 @@ def test_closed_box_floor_layer_has_rest_density(tmp_path):
     s.volume[:nb] = raw_vb * cal
     print(f"flat-wall calibration factor {cal:.6f}; uncalibrated first layer "
           f"rho/rho0 = {1 + over.mean():.5f}; fluid part alone {rho_fluid[first].mean() / 1000:.5f}")
+
+
+@pytest.mark.parametrize("rho0", [100.0, 10000.0])
+def test_wall_term_weighs_as_the_fluid_it_stands_in_for(tmp_path, rho0):
+    """The wall term is rho0_i sum_b V_b W_ib with the fluid particle's own rest density
+    (physics.md §2.4): a 100 or 10,000 kg/m^3 fluid on the calibrated floor has its rest
+    density there, as water does (a hard-coded 1000 would give 10x or 0.1x the wall
+    share)."""
+    scene, asm = box_scene(tmp_path, rho0=rho0)
+    sim = Simulation(scene, asm)
+    sim.refresh_fields()
+    s = asm.state
+    nb = s.n_boundary
+    k, n_side = fluid_layers(asm)
+    away = np.all((k[:, :2] >= 2) & (k[:, :2] <= n_side[:2] - 3), axis=1)
+    first = away & (k[:, 2] == 0)
+    assert first.sum() > 0
+    np.testing.assert_allclose(s.density[nb:][first], rho0, rtol=1e-6)
 
 
 @pytest.mark.parametrize("kernel, ratio, layers", [("cubic", 2.6, 2), ("cubic", 2.0, 1),

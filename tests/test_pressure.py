@@ -479,3 +479,64 @@ def test_artificial_viscosity_is_fused_with_the_mean_pressure_only(tmp_path):
     names = _scene(tmp_path, [water, light], two, "mean", alpha=0.1)
     assert "PressureAndArtificialViscosity" in names
     assert "PressureForce" not in names and "ArtificialViscosity" not in names
+
+
+# --------------------------------------------------------------------------- artificial viscosity
+@pytest.mark.parametrize("kernel_set", sorted(KERNEL_SETS))
+def test_artificial_viscosity_is_monaghan_s_formula_on_a_pair_and_a_wall(kernel_set):
+    """Two particles approaching, then receding, and one approaching a wall particle, against
+    Monaghan 1992's F_i = -m_i m_j Pi_ij grad_i W_ij with Pi_ij = -nu min(v_ij . x_ij, 0) /
+    (r^2 + 0.01 h^2), nu = 2 alpha h c / (rho_i + rho_j), h = H / 2, written out here with
+    the kernel's gradient (a wrong sign, H for h, a lost regulariser or a force on receding
+    pairs fails it); a wall weighs rho0_i V_b at rest with rho0_i. The force slows the
+    approach (it dissipates)."""
+    ks = KERNEL_SETS[kernel_set]
+    H, alpha, c = 0.04, 0.3, 20.0
+    h = 0.5 * H
+    x = np.array([[0.0, 0.0, 0.0], [0.015, 0.004, -0.003]])
+    mass = np.array([1.1e-3, 0.9e-3])
+    density = np.array([1010.0, 990.0])
+    rest = np.array([1000.0, 1000.0])
+    volume = mass / density
+    start = np.array([0, 2, 4])
+    index = np.array([0, 1, 1, 0], dtype=np.int64)
+
+    def reference(v, i, j, mj, rhoj):
+        xij = x[i] - x[j]
+        vij = v[i] - (v[j] if v is not None else 0.0)
+        r = float(np.linalg.norm(xij))
+        grad = dw(ks.gradient, r, H) / r * xij  # grad_i W_ij
+        vx = float(vij @ xij)
+        nu = 2.0 * alpha * h * c / (density[i] + rhoj)
+        pi_ij = -nu * min(vx, 0.0) / (r * r + 0.01 * h * h)
+        return -mass[i] * mj * pi_ij * grad
+
+    for sign in (1.0, -1.0):  # approaching, then receding
+        v = np.array([[0.5, 0.1, 0.0], [-0.3, 0.0, 0.2]]) * sign
+        f = np.zeros_like(x)
+        artificial_viscosity_force(ks.gradient, H, alpha, c, 0, x, v, mass, density, rest,
+                                   volume, start, index, f)
+        expected = np.array([reference(v, 0, 1, mass[1], density[1]),
+                             reference(v, 1, 0, mass[0], density[0])])
+        np.testing.assert_allclose(f, expected, rtol=1e-12, atol=1e-30)
+        if sign > 0:
+            assert np.abs(f).max() > 0.0
+            assert float(np.sum(f * v)) < 0.0  # power < 0: it dissipates
+        else:
+            assert np.all(f == 0.0)  # receding: no force
+
+    # particle 0 a wall (nb = 1): at rest whatever its stored velocity, mass rho0_i V_b,
+    # density rho0_i
+    v = np.array([[0.7, -0.2, 0.1], [-0.4, 0.1, 0.05]])
+    vb = 1.3e-6
+    vol = volume.copy()
+    vol[0] = vb
+    f = np.zeros_like(x)
+    artificial_viscosity_force(ks.gradient, H, alpha, c, 1, x, v, mass, density, rest, vol,
+                               start[1:] - 2, index[2:], f)
+    v_wall = v.copy()
+    v_wall[0] = 0.0
+    exp = reference(v_wall, 1, 0, rest[1] * vb, rest[1])
+    np.testing.assert_allclose(f[1], exp, rtol=1e-12)
+    assert np.all(f[0] == 0.0)  # walls get no force
+    assert float(f[1] @ v[1]) < 0.0

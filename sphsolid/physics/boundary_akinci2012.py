@@ -19,6 +19,14 @@ Safety net (Müller et al. 2003 style collision handling, physics.md §6.1): aft
 step a particle beyond a wall face is put back on the face and its normal velocity into
 the wall is removed; such clamps are counted per frame. A particle beyond the outermost
 wall sheet has tunnelled through the wall and stops the run.
+*Departure from physics.md §6.1*, which clamps to the interior less d/2 with a reflected,
+damped normal velocity: the face lies half a spacing outside the fluid's first lattice
+layer (where the lattice starts), so a clamped particle sits 0.5 d from the first wall
+sheet and the wall's mirrored pressure pushes it back within a step or two; an
+inelastic stop (no reflection) adds no energy. ``tests/test_run.py``
+(``test_wall_safety_clamp_keeps_a_fast_particle_inside``) covers it. The run stops
+(``escape``) a full layer count of spacings beyond the face, half a spacing past the
+outermost sheet.
 """
 from __future__ import annotations
 

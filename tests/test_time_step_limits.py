@@ -1,0 +1,90 @@
+"""The values of the time-step limits (physics.md §4.2) and the integrator's order, each
+computed here from its own formula: tests/test_run.py checks that the step takes the
+smallest limit and lands on the frames, with the limits rebuilt from the assembly's own
+numbers, so a wrong constant, length or speed there would go unseen."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphsolid.assemble import assemble
+from sphsolid.physics.integrator import integrate
+from sphsolid.scene import load_scene
+from sphsolid.simulation import Simulation
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+
+
+def limits(name, overrides=(), v_max=0.0, a_max=0.0):
+    path = SCENES / name
+    scene = load_scene(path, list(overrides))
+    asm = assemble(scene, path)
+    sim = Simulation(scene, asm)
+    out = {}
+    for p in sim.passes:
+        for key, value in p.dt_limits(sim, v_max, a_max) if hasattr(p, "dt_limits") else ():
+            out[key] = min(value, out.get(key, math.inf))
+    return scene, asm, out
+
+
+def test_an_emitted_fluid_s_viscosity_sets_the_viscous_limit():
+    """duck_stream's water comes only from its tap: with a viscosity of 0.5 m^2/s it must
+    set 0.125 h^2 / nu (before the fix the bodies alone were scanned, nu_max was the duck's
+    1e-6 and the step stayed 4 times too long)."""
+    nu = 0.5
+    scene, asm, lim = limits("duck_stream.toml", ["materials[0].kinematic_viscosity=0.5",
+                                                  "physics.viscosity={}"])
+    assert asm.nu_max == nu
+    h = 0.5 * scene.simulation.support_ratio * scene.simulation.particle_spacing
+    assert lim["viscous"] == pytest.approx(0.125 * h * h / nu, rel=1e-12)
+
+
+def test_elastic_limit_is_the_cfl_number_over_the_p_wave_speed():
+    """duck_float's light duck (the scene's E, nu and rho = 100 kg/m^3, which makes the
+    elastic limit bind there): dt <= cfl h / (c_p + v) with the P-wave speed
+    c_p = sqrt(E (1 - nu) / ((1 + nu)(1 - 2 nu) rho)), computed here from the P-wave modulus
+    directly (not from the Lame parameters), and the acoustic limit cfl h / (c + v)."""
+    v = 0.7
+    scene, asm, lim = limits("duck_float.toml", v_max=v)
+    solids = [m for m in scene.materials if m.kind == "solid"]
+    cp = max(math.sqrt(m.youngs_modulus * (1.0 - m.poisson_ratio)
+                       / ((1.0 + m.poisson_ratio) * (1.0 - 2.0 * m.poisson_ratio) * m.density))
+             for m in solids)
+    h = 0.5 * scene.simulation.support_ratio * scene.simulation.particle_spacing
+    assert lim["elastic"] == pytest.approx(scene.simulation.time_step.cfl * h / (cp + v),
+                                           rel=1e-12)
+    assert lim["acoustic_cfl"] == pytest.approx(scene.simulation.time_step.cfl * h
+                                                / (asm.c + v), rel=1e-12)
+
+
+def test_capillary_limit():
+    """droplet.toml: dt <= 0.25 sqrt(rho h^3 / (2 pi sigma)) (physics.md §4.2, PySPH's
+    factor), water's sigma = 0.0728 N/m."""
+    scene, asm, lim = limits("droplet.toml")
+    water = scene.materials[0]
+    h = 0.5 * scene.simulation.support_ratio * scene.simulation.particle_spacing
+    expected = 0.25 * math.sqrt(water.density * h ** 3 / (2.0 * math.pi * water.surface_tension))
+    assert lim["capillary"] == pytest.approx(expected, rel=1e-12)
+
+
+def test_integrator_is_symplectic_euler():
+    """v is kicked first and x drifts with the new v (physics.md §10): a free fall of n
+    steps from rest reaches x0 - g dt^2 n (n + 1) / 2, to round-off. Forward Euler (x with
+    the old v) would give n (n - 1) / 2: 1e-3 m off here."""
+    n, dt, g = 100, 1e-3, 9.81
+    x = np.array([[0.0, 0.0, 1.0]])
+    v = np.zeros((1, 3))
+    m = np.array([2.0])
+    f = np.array([[0.0, 0.0, -g * 2.0]])
+    health = np.zeros(1, np.int8)
+    clamped = np.zeros(1, np.int8)
+    lo, hi = np.full(3, -10.0), np.full(3, 10.0)
+    walled = np.ones((3, 2), np.bool_)
+    for _ in range(n):
+        integrate(dt, 0, x, v, f, m, lo, hi, walled, 1.0, health, clamped)
+    assert x[0, 2] == pytest.approx(1.0 - g * dt * dt * n * (n + 1) / 2.0, abs=1e-12)
+    assert v[0, 2] == pytest.approx(-g * dt * n, rel=1e-12)
+    assert health[0] == 0 and clamped[0] == 0
