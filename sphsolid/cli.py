@@ -297,7 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .surface import DEFAULT_GRID, DEFAULT_ISO  # plain numbers: no Numba import here
 
     def frames_args(sp):
-        sp.add_argument("out", help="output folder of a run (sphsolid run ... --out OUT)")
+        sp.add_argument("out", help="output folder of a run (sphsolid run ... --out OUT), or "
+                                    "a folder of such folders (out/: every run in it)")
         sp.add_argument("--frames", metavar="A:B", type=_frame_range,
                         help="frames A..B-1 (A:, :B or one frame K; default: all)")
         sp.add_argument("--jobs", type=_count(0), default=0,

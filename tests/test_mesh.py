@@ -459,3 +459,23 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     assert (out / "meshes" / "water_00000.ply").stat().st_mtime_ns == water0
     rec = json.loads((out / "meshes" / "frame_00001.json").read_text())
     assert rec["source"]["bytes"] == f1.stat().st_size
+
+
+def test_mesh_a_folder_of_runs(tmp_path, capsys):
+    """``sphsolid run scenes/duck_stream.toml`` writes to the scene's ``out/duck_stream``;
+    ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/`` (before:
+    exit 3, 'out holds no run'). A folder with no run in it or below keeps that error."""
+    parent = tmp_path / "out"
+    a = make_run(parent / "a")
+    b = make_run(parent / "b")
+    # make_run puts each run in <dir>/out: move them up to out/a and out/b
+    for src, dst in ((a, parent / "run_a"), (b, parent / "run_b")):
+        shutil.move(str(src), str(dst))
+    rc, _, err = run_mesh(capsys, parent)
+    assert rc == EXIT_OK, err
+    for name in ("run_a", "run_b"):
+        assert (parent / name / "meshes" / "water_00001.ply").is_file()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    rc, _, err = run_mesh(capsys, empty)
+    assert rc == EXIT_SCENE and "holds no run" in err

@@ -47,8 +47,30 @@ def _jobs(args) -> int:
     return args.jobs if args.jobs and args.jobs > 0 else cores()
 
 
+def run_folders(out) -> list:
+    """The run folders ``sphsolid mesh OUT`` and ``render OUT`` work on: OUT itself when it
+    holds a run (its ``scene.toml``), else every direct subfolder that holds one, in name
+    order, so that ``sphsolid run scenes/duck_stream.toml`` (which writes to the scene's
+    ``out/duck_stream``) followed by ``sphsolid mesh out/`` meshes that run. When neither
+    holds a run, OUT itself (and its error message)."""
+    from pathlib import Path
+
+    out = Path(out)
+    if (out / "scene.toml").is_file() or not out.is_dir():
+        return [out]
+    subs = sorted(p for p in out.iterdir() if p.is_dir() and (p / "scene.toml").is_file())
+    return subs or [out]
+
+
 def mesh_command(args) -> int:
     def body(cli):
+        for out in run_folders(args.out):
+            rc = mesh_one_run(cli, out)
+            if rc != cli.EXIT_OK:
+                return rc
+        return cli.EXIT_OK
+
+    def mesh_one_run(cli, out):
         if not 0.0 < args.iso < 1.0:
             cli._err(f"--iso {args.iso:g}: must lie strictly between 0 and 1 "
                      f"(a fraction of the interior colour value)")
@@ -56,7 +78,7 @@ def mesh_command(args) -> int:
         if not 0.05 <= args.grid <= 2.0:
             cli._err(f"--grid {args.grid:g}: must lie in [0.05, 2] particle spacings")
             return cli.EXIT_USAGE
-        run = RunOutput(args.out)
+        run = RunOutput(out)
         frames = run.select(args.frames)
         settings = Settings(iso=args.iso, grid=args.grid, solids=args.solids)
         progress = FrameProgress("mesh", len(frames), quiet=args.quiet)
@@ -79,6 +101,13 @@ def mesh_command(args) -> int:
 
 def render_command(args) -> int:
     def body(cli):
+        for out in run_folders(args.out):
+            rc = render_one_run(cli, out)
+            if rc != cli.EXIT_OK:
+                return rc
+        return cli.EXIT_OK
+
+    def render_one_run(cli, out):
         if shutil.which(POVRAY) is None:
             cli._err(missing_tool_message(POVRAY, POVRAY_PACKAGE))
             return cli.EXIT_TOOL
@@ -88,7 +117,7 @@ def render_command(args) -> int:
         if args.width < 16 or args.height < 16 or args.width > 16384 or args.height > 16384:
             cli._err("--width and --height must lie in [16, 16384] pixels")
             return cli.EXIT_USAGE
-        run = RunOutput(args.out)
+        run = RunOutput(out)
         frames = run.select(args.frames)
         progress = FrameProgress("render", len(frames), quiet=args.quiet)
         progress.message(f"sphsolid render: {len(frames)} frames of {run.out} -> "
