@@ -351,6 +351,9 @@ def main(argv=None) -> int:
             # quietly; what is still buffered goes to /dev/null, not into a traceback
             import os
 
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
+            try:
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, sys.stdout.fileno())
+            except (OSError, ValueError, AttributeError):  # stdout not a file (embedded use)
+                pass
             return EXIT_OK
