@@ -334,15 +334,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from .io import interrupt
-    from .scene import SceneError
 
-    args = build_parser().parse_args(argv)
-    with interrupt.handled():
+    with interrupt.handled():  # first: a Ctrl-C from here on ends in one line
         try:
+            args = build_parser().parse_args(argv)
             return args.func(args)
-        except SceneError as exc:
-            _err(str(exc))
-            return EXIT_SCENE
         except KeyboardInterrupt:  # before a command's own handling (start-up): no output yet
             _err("interrupted before any frame was written")
             return EXIT_INTERRUPTED
@@ -357,3 +353,10 @@ def main(argv=None) -> int:
             except (OSError, ValueError, AttributeError):  # stdout not a file (embedded use)
                 pass
             return EXIT_OK
+        except Exception as exc:
+            from .scene import SceneError  # here: the import itself may take the Ctrl-C
+
+            if isinstance(exc, SceneError):
+                _err(str(exc))
+                return EXIT_SCENE
+            raise

@@ -387,8 +387,9 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     st.density[st.n_boundary:] = m.point_data["density"][np.argsort(m.point_data["id"])]
     for k in range(48):
         writer.write(k, k / 30, st)
-    # a fine grid, so that the frames take a while (48 frames: 12 s on 2 jobs)
-    cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.15"]
+    # a fine grid, so that each frame takes a while (0.07 d: a stop that waited for the
+    # frames in hand, or took the next queued one, needed about 10 s in review)
+    cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.07"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, env=dict(os.environ, PYTHONWARNINGS="ignore"))
     try:
@@ -398,6 +399,7 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
                 break
             time.sleep(0.02)
         assert proc.poll() is None, "meshing ended before it could be interrupted"
+        at_signal = len(list((out / "meshes").glob("water_*.ply")))
         os.killpg(proc.pid, signal.SIGINT)
         t0 = time.monotonic()
         _, err = proc.communicate(timeout=120)
@@ -408,13 +410,17 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
             proc.wait()
     assert proc.returncode == EXIT_INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err and "Exception" not in err
-    assert waited < 10.0, f"took {waited:.1f} s to stop"
+    assert waited < 5.0, f"took {waited:.1f} s to stop"  # measured 0.2 s
     left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout
     assert left.strip() == "", "a worker outlived the command"
     meshes = sorted((out / "meshes").iterdir())
     assert not [p for p in meshes if p.name.startswith(".")]  # no temporary files
     done = [p for p in meshes if p.name.startswith("water_") and p.suffix == ".ply"]
     assert 2 <= len(done) < 48
+    # no frame started after the signal: at most the two in hand were finished (before the
+    # fix a worker took the next frame queued to it, as the pool counted the stop as that
+    # frame's failure)
+    assert len(done) <= at_signal + 2, (at_signal, len(done))
     for p in done:
         assert trimesh.load(p, process=False).is_watertight
 
@@ -454,7 +460,7 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     meshio.write(f1, m)
     rc = main(["mesh", str(out), "--jobs", "1"])
     err = capsys.readouterr().err
-    assert rc == EXIT_OK and "1 frames meshed, 1 already meshed" in err, err
+    assert rc == EXIT_OK and "1 frame meshed, 1 already meshed" in err, err
     assert (out / "meshes" / "duck_00001.ply").read_bytes() != duck1
     assert (out / "meshes" / "water_00000.ply").stat().st_mtime_ns == water0
     rec = json.loads((out / "meshes" / "frame_00001.json").read_text())
@@ -479,3 +485,19 @@ def test_mesh_a_folder_of_runs(tmp_path, capsys):
     empty.mkdir()
     rc, _, err = run_mesh(capsys, empty)
     assert rc == EXIT_SCENE and "holds no run" in err
+
+
+def test_mesh_removes_the_temporary_files_a_killed_run_left(tmp_path, capsys):
+    """A worker killed by SIGKILL cannot remove its temporary file; the next ``mesh`` (or
+    ``render``) does, and only names of the shapes the writers make."""
+    out = make_run(tmp_path)
+    meshes = out / "meshes"
+    meshes.mkdir(exist_ok=True)
+    stale = [".water_00001.ab3d_5gh.ply", ".frame_00000.k2j9zqa1.json"]
+    for name in stale + [".keep", "notes.txt"]:
+        (meshes / name).write_text("x")
+    assert run_mesh(capsys, out)[0] == EXIT_OK
+    left = {p.name for p in meshes.iterdir()}
+    assert not left & set(stale)
+    assert {".keep", "notes.txt"} <= left
+

@@ -373,7 +373,8 @@ def load_scene(path, overrides: list[str] | tuple = ()) -> Scene:
         # review: 'scene.toml: simulation.endtime: unknown key' for --set
         # simulation.endtime=1 read as a key of the file)
         for key, ov in given.items():
-            if exc.key == key or exc.key.startswith((key + ".", key + "[")):
+            if exc.key == key or exc.key.startswith((key + ".", key + "[")) \
+                    or key.startswith((exc.key + ".", exc.key + "[")):
                 raise SceneError(exc.file, exc.key,
                                  f"{exc.message} (given by --set {ov})") from None
         raise

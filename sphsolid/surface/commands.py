@@ -7,6 +7,7 @@ failure into one line on stderr and its exit code (3 input, 5 output, 7 external
 """
 from __future__ import annotations
 
+import re
 import shutil
 
 from .jobs import FrameProgress, cores, run_frames
@@ -47,6 +48,28 @@ def _jobs(args) -> int:
     return args.jobs if args.jobs and args.jobs > 0 else cores()
 
 
+_STALE = re.compile(r"^\.(.+_\d{5}|frame_\d{5}|video)\.(\w{8}\.(ply|obj|inc|json|pov)"
+                    r"|part\.(png|pov-state|mp4))$")
+
+
+def remove_stale_temporaries(folder) -> int:
+    """Remove the hidden temporary files that a killed ``mesh`` or ``render`` worker left
+    (``io.files.atomic_write``'s ``.NAME.XXXXXXXX.EXT`` and the renderer's
+    ``.frame_NNNNN.part.*``): a worker stopped by SIGKILL cannot remove its own, and a
+    later run skips finished frames, so nothing else would (found in review, session 12).
+    Only names of that shape are touched. Returns how many were removed."""
+    from pathlib import Path
+
+    n = 0
+    folder = Path(folder)
+    if folder.is_dir():
+        for p in folder.iterdir():
+            if _STALE.match(p.name) and p.is_file():
+                p.unlink(missing_ok=True)
+                n += 1
+    return n
+
+
 def run_folders(out) -> list:
     """The run folders ``sphsolid mesh OUT`` and ``render OUT`` work on: OUT itself when it
     holds a run (its ``scene.toml``), else every direct subfolder that holds one, in name
@@ -80,6 +103,7 @@ def mesh_command(args) -> int:
             return cli.EXIT_USAGE
         run = RunOutput(out)
         frames = run.select(args.frames)
+        remove_stale_temporaries(run.mesh_dir())
         settings = Settings(iso=args.iso, grid=args.grid, solids=args.solids)
         progress = FrameProgress("mesh", len(frames), quiet=args.quiet)
         progress.message(f"sphsolid mesh: {len(frames)} frames of {run.out} -> "
@@ -92,8 +116,8 @@ def mesh_command(args) -> int:
         results = run_frames(_mesh_one, todo, {"out": str(run.out), "settings": settings,
                                                "force": args.force}, _jobs(args), progress)
         made = sum(not r["skipped"] for r in results)
-        progress.message(f"{made} frames meshed, {len(frames) - made} already meshed "
-                         f"(--force remeshes them)")
+        progress.message(f"{made} frame{'s' * (made != 1)} meshed, {len(frames) - made} "
+                         f"already meshed (--force remeshes them)")
         return cli.EXIT_OK
 
     return _guarded(body)
@@ -119,6 +143,8 @@ def render_command(args) -> int:
             return cli.EXIT_USAGE
         run = RunOutput(out)
         frames = run.select(args.frames)
+        remove_stale_temporaries(run.mesh_dir())
+        remove_stale_temporaries(run.out / "render")
         progress = FrameProgress("render", len(frames), quiet=args.quiet)
         progress.message(f"sphsolid render: {len(frames)} frames of {run.out} -> "
                          f"{run.out / 'render'}: {args.width}x{args.height}, antialias "
@@ -132,8 +158,8 @@ def render_command(args) -> int:
                               "antialias": args.antialias, "force": args.force},
                              _jobs(args), progress)
         made = sum(not r["skipped"] for r in results)
-        progress.message(f"{made} frames rendered, {len(frames) - made} already rendered "
-                         f"(--force renders them again)")
+        progress.message(f"{made} frame{'s' * (made != 1)} rendered, {len(frames) - made} "
+                         f"already rendered (--force renders them again)")
         if args.video:
             dst = join_video(run.out, frames, run.scene.simulation.fps)
             progress.message(f"video: {dst}")

@@ -69,8 +69,35 @@ class FrameProgress(Progress):
             self.last_print = now
 
 
-def _stop(signum, frame):  # a worker told to stop: unwind, so atomic writes clean up
+_IN_FRAME = False  # in a pool worker: a frame is being made
+
+
+def _stop(signum, frame):
+    """SIGTERM in a pool worker. Between frames, or while the worker starts: end at once,
+    silently (raising there printed 'Exception in initializer' tracebacks). In a frame:
+    unwind it, so that its atomic writes remove their temporary files; :func:`worker_call`
+    then ends the process (raised into the frame, the exit was caught by the pool as the
+    frame's failure and the worker went on to the next frame queued to it: found in
+    review)."""
+    if not _IN_FRAME:
+        os._exit(128 + signum)
+    # once only: a second SIGTERM (the parent's, after the terminal's) must not cut short
+    # the unwinding, which kills and reaps the frame's POV-Ray (left running otherwise)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise SystemExit(128 + signum)
+
+
+def worker_call(fn, k, **kwargs):
+    """One frame in a pool worker: ``fn(k, **kwargs)``; a stop ends the worker once the
+    frame in hand has unwound."""
+    global _IN_FRAME
+    _IN_FRAME = True
+    try:
+        return fn(k, **kwargs)
+    except SystemExit as exc:
+        os._exit(exc.code if isinstance(exc.code, int) else 1)
+    finally:
+        _IN_FRAME = False
 
 
 def _set_threads(threads: int) -> None:
@@ -88,8 +115,8 @@ def _init_worker(threads: int) -> None:
     stops the workers, :func:`_stop_workers`); SIGTERM from the parent unwinds the frame in
     hand. A Ctrl-C in a worker's first moments, before this runs, ends that worker; the
     parent, which takes the same signal, then stops the others."""
+    signal.signal(signal.SIGTERM, _stop)  # first: a stop while numba imports ends quietly
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _stop)
     _set_threads(threads)
 
 
@@ -134,7 +161,8 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
                                initializer=_init_worker, initargs=(threads,))
     try:
-        pending = {pool.submit(fn, k, threads=threads, **kwargs): k for k in frames}
+        pending = {pool.submit(worker_call, fn, k, threads=threads, **kwargs): k
+                   for k in frames}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:

@@ -222,6 +222,9 @@ def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: fl
         os.replace(tmp, png)
     finally:
         tmp.unlink(missing_ok=True)
+        # POV-Ray's state file for continuing a trace (20 MB at 1600 x 1200), left when
+        # the render is stopped
+        tmp.with_suffix(".pov-state").unlink(missing_ok=True)
     return {"frame": k, "skipped": False}
 
 
