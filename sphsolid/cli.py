@@ -338,7 +338,9 @@ def main(argv=None) -> int:
     with interrupt.handled():  # first: a Ctrl-C from here on ends in one line
         try:
             args = build_parser().parse_args(argv)
-            return args.func(args)
+            rc = args.func(args)
+            sys.stdout.flush()  # here, not at exit: a closed pipe is then caught below
+            return rc
         except KeyboardInterrupt:  # before a command's own handling (start-up): no output yet
             _err("interrupted before any frame was written")
             return EXIT_INTERRUPTED
