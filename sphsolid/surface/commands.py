@@ -85,14 +85,20 @@ def run_folders(out) -> list:
     return subs or [out]
 
 
-def mesh_command(args) -> int:
+def _each_run(args, one_run) -> int:
+    """``one_run(cli, out)`` for each of :func:`run_folders` of ``args.out``, under
+    :func:`_guarded`; the first that fails ends the command with its code."""
     def body(cli):
         for out in run_folders(args.out):
-            rc = mesh_one_run(cli, out)
+            rc = one_run(cli, out)
             if rc != cli.EXIT_OK:
                 return rc
         return cli.EXIT_OK
 
+    return _guarded(body)
+
+
+def mesh_command(args) -> int:
     def mesh_one_run(cli, out):
         if not 0.0 < args.iso < 1.0:
             cli._err(f"--iso {args.iso:g}: must lie strictly between 0 and 1 "
@@ -120,17 +126,10 @@ def mesh_command(args) -> int:
                          f"already meshed (--force remeshes them)")
         return cli.EXIT_OK
 
-    return _guarded(body)
+    return _each_run(args, mesh_one_run)
 
 
 def render_command(args) -> int:
-    def body(cli):
-        for out in run_folders(args.out):
-            rc = render_one_run(cli, out)
-            if rc != cli.EXIT_OK:
-                return rc
-        return cli.EXIT_OK
-
     def render_one_run(cli, out):
         if shutil.which(POVRAY) is None:
             cli._err(missing_tool_message(POVRAY, POVRAY_PACKAGE))
@@ -165,4 +164,4 @@ def render_command(args) -> int:
             progress.message(f"video: {dst}")
         return cli.EXIT_OK
 
-    return _guarded(body)
+    return _each_run(args, render_one_run)
