@@ -85,10 +85,14 @@ def run_folders(out) -> list:
     return subs or [out]
 
 
-def _each_run(args, one_run) -> int:
-    """``one_run(cli, out)`` for each of :func:`run_folders` of ``args.out``, under
-    :func:`_guarded`; the first that fails ends the command with its code."""
+def _each_run(args, check, one_run) -> int:
+    """Under :func:`_guarded`: ``check(cli)`` (the options, once), then ``one_run(cli,
+    out)`` for each of :func:`run_folders` of ``args.out``; the first that fails ends the
+    command with its code."""
     def body(cli):
+        rc = check(cli)
+        if rc != cli.EXIT_OK:
+            return rc
         for out in run_folders(args.out):
             rc = one_run(cli, out)
             if rc != cli.EXIT_OK:
@@ -99,7 +103,7 @@ def _each_run(args, one_run) -> int:
 
 
 def mesh_command(args) -> int:
-    def mesh_one_run(cli, out):
+    def check(cli):
         if not 0.0 < args.iso < 1.0:
             cli._err(f"--iso {args.iso:g}: must lie strictly between 0 and 1 "
                      f"(a fraction of the interior colour value)")
@@ -107,6 +111,9 @@ def mesh_command(args) -> int:
         if not 0.05 <= args.grid <= 2.0:
             cli._err(f"--grid {args.grid:g}: must lie in [0.05, 2] particle spacings")
             return cli.EXIT_USAGE
+        return cli.EXIT_OK
+
+    def mesh_one_run(cli, out):
         run = RunOutput(out)
         frames = run.select(args.frames)
         remove_stale_temporaries(run.mesh_dir())
@@ -126,11 +133,11 @@ def mesh_command(args) -> int:
                          f"already meshed (--force remeshes them)")
         return cli.EXIT_OK
 
-    return _each_run(args, mesh_one_run)
+    return _each_run(args, check, mesh_one_run)
 
 
 def render_command(args) -> int:
-    def render_one_run(cli, out):
+    def check(cli):
         if shutil.which(POVRAY) is None:
             cli._err(missing_tool_message(POVRAY, POVRAY_PACKAGE))
             return cli.EXIT_TOOL
@@ -140,6 +147,9 @@ def render_command(args) -> int:
         if args.width < 16 or args.height < 16 or args.width > 16384 or args.height > 16384:
             cli._err("--width and --height must lie in [16, 16384] pixels")
             return cli.EXIT_USAGE
+        return cli.EXIT_OK
+
+    def render_one_run(cli, out):
         run = RunOutput(out)
         frames = run.select(args.frames)
         remove_stale_temporaries(run.mesh_dir())
@@ -164,4 +174,4 @@ def render_command(args) -> int:
             progress.message(f"video: {dst}")
         return cli.EXIT_OK
 
-    return _each_run(args, render_one_run)
+    return _each_run(args, check, render_one_run)
