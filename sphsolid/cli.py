@@ -264,6 +264,20 @@ def _frame_range(text: str) -> str:
     if not re.fullmatch(r"\s*(\d+\s*:\s*\d*|:\s*\d+|\d+)\s*", text):
         raise argparse.ArgumentTypeError(f"{text!r}: expected A:B, A:, :B or K "
                                          f"(frame numbers)")
+    a, _, b = text.partition(":")
+    if a.strip() and b.strip() and int(b) <= int(a):  # empty whatever the run holds
+        raise argparse.ArgumentTypeError(f"{text!r}: an empty range (A:B means frames A to "
+                                         f"B-1, so B must exceed A)")
+    return text
+
+
+def _set_item(text: str) -> str:
+    """argparse type for --set: KEY=VALUE with a non-empty KEY (the key and value themselves
+    are checked against the scene's schema when it is loaded, exit 3)."""
+    key, eq, _ = text.partition("=")
+    if not eq or not key.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE, e.g. "
+                                         f"simulation.end_time=0.5")
     return text
 
 
@@ -273,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def scene_args(sp):
         sp.add_argument("scene", help="scene file (TOML)")
-        sp.add_argument("--set", action="append", metavar="KEY=VALUE",
+        sp.add_argument("--set", action="append", metavar="KEY=VALUE", type=_set_item,
                         help="override a scene key, e.g. --set simulation.end_time=0.5")
 
     r = sub.add_parser("run", help="run a scene, writing frames to OUT")

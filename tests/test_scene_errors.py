@@ -142,6 +142,10 @@ def test_usage_error_exits_2(capsys):
     ["mesh", "OUT", "--jobs", "-1"],
     ["mesh", "OUT", "--frames", "abc"],
     ["mesh", "OUT", "--frames", "3:x"],
+    ["mesh", "OUT", "--frames", "5:2"],
+    ["render", "OUT", "--frames", "4:4"],
+    ["run", "scenes/duck_stream.toml", "--set", "simulation.end_time"],
+    ["validate", "scenes/duck_stream.toml", "--set", "=0.5"],
     ["render", "OUT", "--antialias", "-1"],
     ["render", "OUT", "--antialias", "nan"],
     ["render", "OUT", "--width", "0"],
@@ -150,7 +154,8 @@ def test_bad_option_values_are_usage_errors(argv, capsys):
     """Option values that cannot mean anything are refused by the parser (exit 2, the
     option named), before any file is read. Before, --threads -4 ran on one thread,
     --jobs -1 ran 'up to 2 jobs', --antialias -1 rendered, and --frames abc gave exit 3,
-    the invalid-scene code (found in review, session 12)."""
+    the invalid-scene code (found in review, session 12); an empty range (5:2) and a --set
+    without KEY=VALUE still gave exit 3 until session 13."""
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == cli.EXIT_USAGE
@@ -253,9 +258,17 @@ def test_set_bad_value(write, capsys):
 
 
 def test_set_without_equals(write, capsys):
+    """On the command line the parser refuses it (exit 2, the usage-error code, before the
+    scene is read); through the API, load_scene names the --set in a SceneError."""
+    from sphsolid.scene import SceneError, load_scene
+
     path = write(scene_text())
-    assert_scene_error(capsys, path, "--set simulation.fps", "key=value",
-                       argv=("--set", "simulation.fps"))
+    with pytest.raises(SystemExit) as exc:
+        main(["validate", str(path), "--set", "simulation.fps"])
+    assert exc.value.code == cli.EXIT_USAGE
+    assert "expected KEY=VALUE" in capsys.readouterr().err
+    with pytest.raises(SceneError, match=r"--set simulation\.fps.*key=value"):
+        load_scene(path, ["simulation.fps"])
 
 
 # --------------------------------------------------------------------------- meshes
