@@ -14,6 +14,8 @@ import pytest
 from sphsolid.cli import EXIT_INTERRUPTED
 from sphsolid.io import interrupt
 
+from _signals import after, stop_process
+
 
 def test_a_swallowed_stop_is_raised_again_at_the_next_check():
     """As trimesh's optional imports do: a handler that catches BaseException eats the
@@ -44,19 +46,9 @@ def test_stopped_during_start_up(tmp_path, sig):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "sphsolid", "run", "scenes/duck_stream.toml", "--out",
            str(out), "--threads", "1", "--quiet", "--set", "simulation.end_time=0.1"]
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env)
-    try:
-        time.sleep(0.8)
-        assert proc.poll() is None
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == EXIT_INTERRUPTED, err
+    res = stop_process(cmd, sig, after(0.8))
+    err = res.err
+    assert res.returncode == EXIT_INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1, err
 

@@ -366,8 +366,8 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     temporary file, and every mesh written is complete. Before the fix the parent waited
     on workers that had taken the same signal: 20 s here, over 10 min in review."""
     import signal
-    import time
 
+    from _signals import stop_process
     from sphsolid.cli import EXIT_INTERRUPTED
     from sphsolid.io.frames import FrameWriter
 
@@ -390,25 +390,13 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     # a fine grid, so that each frame takes a while (0.07 d: a stop that waited for the
     # frames in hand, or took the next queued one, needed about 10 s in review)
     cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.07"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env=dict(os.environ, PYTHONWARNINGS="ignore"))
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            if len(list((out / "meshes").glob("water_*.ply"))) >= 2:
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "meshing ended before it could be interrupted"
-        at_signal = len(list((out / "meshes").glob("water_*.ply")))
-        os.killpg(proc.pid, signal.SIGINT)
-        t0 = time.monotonic()
-        _, err = proc.communicate(timeout=120)
-        waited = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    assert proc.returncode == EXIT_INTERRUPTED, err
+    def two_meshes():  # the number of frames meshed when the signal is sent, once >= 2
+        n = len(list((out / "meshes").glob("water_*.ply")))
+        return n if n >= 2 else 0
+
+    res = stop_process(cmd, signal.SIGINT, two_meshes, group=True, poll=0.02)
+    err, waited, at_signal = res.err, res.waited, res.at_signal
+    assert res.returncode == EXIT_INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err and "Exception" not in err
     assert waited < 5.0, f"took {waited:.1f} s to stop"  # measured 0.2 s
     left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout

@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import meshio
@@ -27,6 +26,8 @@ import pytest
 
 from sphsolid import cli, simulation
 from sphsolid.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_RESUME, main
+
+from _signals import stop_process
 
 # 20 frames over 0.4 s; 144 jelly particles under a 1 m/s jet of 9-particle layers
 # (about 190 water particles at the end); ~1,600 steps, about 2 s on one thread.
@@ -206,36 +207,25 @@ def test_killed_process_then_resume(scene_path, reference, tmp_path, sig):
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "sphsolid", "run", str(scene_path), "--out", str(out),
            "--quiet", "--threads", "1"]
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env)
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            pvd = out / "particles.pvd"
-            if pvd.exists() and pvd.read_text().count("<DataSet") >= 3:
-                break
-            time.sleep(0.01)
-        assert proc.poll() is None, "the run ended before it could be stopped"
-        proc.send_signal(sig)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    def three_frames():
+        pvd = out / "particles.pvd"
+        return pvd.exists() and pvd.read_text().count("<DataSet") >= 3
+
+    res = stop_process(cmd, sig, three_frames, exit_timeout=60)
+    err = res.err
     if sig == signal.SIGTERM:
-        assert proc.returncode == EXIT_INTERRUPTED, err
+        assert res.returncode == EXIT_INTERRUPTED, err
         assert "interrupted at t = " in err and "Traceback" not in err
     else:
-        assert proc.returncode == -signal.SIGKILL
+        assert res.returncode == -signal.SIGKILL
     # every frame the PVD lists is complete and readable
     pvd = (out / "particles.pvd").read_text()
     kept = pvd.count("<DataSet")
     assert 3 <= kept < N_FRAMES
     for k in range(kept):
         assert len(frame(out, k).points) > 0
-    proc = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, env=env,
-                          timeout=300)
+    proc = subprocess.run(cmd + ["--resume"], capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONWARNINGS="ignore"), timeout=300)
     assert proc.returncode == EXIT_OK, proc.stderr
     rec = assert_same_run(reference, out)
     # the checkpoint may be one frame behind the PVD (stopped between the two writes)
