@@ -45,13 +45,6 @@ def _load(args):
     return scene, assemble(scene, args.scene)
 
 
-def _set_threads(n: int) -> None:
-    import numba
-
-    n = n or numba.config.NUMBA_NUM_THREADS
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
-
-
 def _limits_at_start(scene, asm, passes):
     """The first time step as the passes' own limits give it, with the expected speed and
     |g| standing in for the flow's: (dt, binding limit, every limit)."""
@@ -144,13 +137,13 @@ def cmd_run(args) -> int:
     from .io.progress import Progress
     from .scene import dump_scene
     from .simulation import Run, Simulation, frame_times
-    from .step import Unstable
-
     from .io import interrupt
+    from .step import Unstable
+    from .surface.jobs import set_threads
 
     scene, asm = _load(args)
     interrupt.check()  # a stop swallowed while libraries were imported
-    _set_threads(args.threads if args.threads is not None else scene.simulation.threads)
+    set_threads(args.threads if args.threads is not None else scene.simulation.threads)
     out = Path(args.out or scene.output.dir)
     resume = None
     try:

@@ -100,16 +100,19 @@ def worker_call(fn, k, **kwargs):
         _IN_FRAME = False
 
 
-def _set_threads(threads: int) -> None:
+def set_threads(threads: int) -> None:
+    """Numba threads for this process: ``threads`` clamped to 1 … the cores Numba has, 0
+    for all of them (``sphsolid run --threads``, the mesh and render workers)."""
     import numba
 
-    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    n = threads or numba.config.NUMBA_NUM_THREADS
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))
 
 
 def _init_worker(threads: int) -> None:
     """A pool worker's set-up. Never call it in the command's own process: Ctrl-C would
     then be ignored there (``--jobs 1`` runs the frames in-process with
-    :func:`_set_threads` only).
+    :func:`set_threads` only).
 
     Ctrl-C reaches every process of the terminal's group: only the parent acts on it (it
     stops the workers, :func:`_stop_workers`); SIGTERM from the parent unwinds the frame in
@@ -117,7 +120,7 @@ def _init_worker(threads: int) -> None:
     parent, which takes the same signal, then stops the others."""
     signal.signal(signal.SIGTERM, _stop)  # first: a stop while numba imports ends quietly
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _set_threads(threads)
+    set_threads(threads)
 
 
 def _stop_workers(pool, grace: float = 10.0) -> None:
@@ -150,7 +153,7 @@ def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> 
     results = {}
     if jobs == 1:
         threads = cores()
-        _set_threads(threads)
+        set_threads(threads)
         for k in frames:
             r = fn(k, threads=threads, **kwargs)
             results[k] = r
