@@ -455,6 +455,36 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     assert rec["source"]["bytes"] == f1.stat().st_size
 
 
+
+def test_a_meshing_stopped_between_its_files_leaves_the_frame_unmeshed(tmp_path, capsys,
+                                                                      monkeypatch):
+    """``mesh_frame`` writes a frame's files one phase at a time and its record last; the
+    old record goes first. Before (found in review, session 14), a re-mesh stopped after
+    the first phase left the old record beside a new water mesh, and the next ``mesh``
+    skipped the frame as already meshed."""
+    from sphsolid.surface import meshing
+    from sphsolid.surface.meshing import RunOutput, Settings, frame_is_meshed, mesh_frame
+
+    out = make_run(tmp_path)
+    assert run_mesh(capsys, out)[0] == EXIT_OK
+    run = RunOutput(out)
+    assert frame_is_meshed(run, 1, Settings())
+    real = meshing.write_pov_inc
+
+    def stop_after_the_first_phase(path, *a, **kw):
+        real(path, *a, **kw)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(meshing, "write_pov_inc", stop_after_the_first_phase)
+    with pytest.raises(KeyboardInterrupt):
+        mesh_frame(out, 1, Settings(iso=0.5))
+    monkeypatch.setattr(meshing, "write_pov_inc", real)
+    assert not frame_is_meshed(RunOutput(out), 1, None)
+    rc = main(["mesh", str(out), "--frames", "1", "--jobs", "1"])
+    err = capsys.readouterr().err
+    assert rc == EXIT_OK and "1 frame meshed, 0 already meshed" in err, err
+
+
 def test_mesh_a_folder_of_runs(tmp_path, capsys):
     """``sphsolid run scenes/duck_stream.toml`` writes to the scene's ``out/duck_stream``;
     ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/`` (before:

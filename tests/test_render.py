@@ -6,6 +6,7 @@ pointing PATH at an empty folder.
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 
@@ -77,6 +78,54 @@ def test_tiny_frame_renders_to_a_png(tmp_path, capsys):
     assert main(["render", str(out), "--frames", "1", "--width", "64", "--height", "48",
                  "--jobs", "1", "--quiet"]) == EXIT_OK
     assert png.stat().st_mtime_ns == before  # done: skipped
+
+
+
+@pytest.mark.skipif(shutil.which("povray") is None, reason="POV-Ray (Debian package povray) "
+                                                           "is not installed")
+def test_a_picture_is_redone_for_new_particles_or_new_picture_settings(tmp_path, capsys):
+    """A picture is current only for the picture settings and the mesh record it was made
+    from (``render/frame_NNNNN.json``). Before (found in review, session 14): a particle
+    file written again (``sphsolid run --overwrite``) kept its old picture, because
+    ``render`` skipped every frame whose PNG was newer than its mesh record, and a new
+    ``--width`` or ``--antialias`` rendered nothing."""
+    import meshio
+    import numpy as np
+
+    from sphsolid.state import Kind
+
+    out = make_run(tmp_path)
+    png = out / "render" / "frame_00001.png"
+
+    def render(*extra):
+        rc = main(["render", str(out), "--frames", "1", "--width", "64", "--height", "48",
+                   "--jobs", "1", "--quiet", *extra])
+        assert rc == EXIT_OK, capsys.readouterr().err
+        return png.read_bytes()
+
+    first = render()
+    assert render() == first and capsys.readouterr().err == ""
+    # the duck 3 cm higher in frame 1, as a run written again would have it
+    f1 = out / "particles" / "frame_00001.vtu"
+    m = meshio.read(f1)
+    m.points[m.point_data["kind"] == int(Kind.SOLID), 2] += 0.03
+    meshio.write(f1, m)
+    moved = render()
+    assert moved != first
+    rec = json.loads((out / "render" / "frame_00001.json").read_text())
+    assert rec["meshes"]["source"]["bytes"] == f1.stat().st_size
+    stamp = png.stat().st_mtime_ns
+    render("--antialias", "0.3")  # other picture settings (default 0): rendered again
+    assert png.stat().st_mtime_ns != stamp
+    assert json.loads((out / "render" / "frame_00001.json").read_text())["antialias"] == 0.3
+    render("--width", "80")
+    from PIL import Image
+
+    assert Image.open(png).size == (80, 48)
+    stamp = png.stat().st_mtime_ns
+    render("--width", "80")
+    assert png.stat().st_mtime_ns == stamp  # the same settings again: skipped
+    assert np.asarray(Image.open(png)).std() > 0.0
 
 
 def test_render_without_povray_exits_with_the_tool_code(tmp_path, capsys, monkeypatch):

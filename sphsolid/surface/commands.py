@@ -159,7 +159,8 @@ def render_command(args) -> int:
                          f"{run.out / 'render'}: {args.width}x{args.height}, antialias "
                          f"{args.antialias:g}; up to {_jobs(args)} jobs "
                          f"(frames without meshes are meshed first)")
-        todo = [k for k in frames if args.force or not render_is_current(run, k)]
+        todo = [k for k in frames if args.force or not render_is_current(
+            run, k, args.width, args.height, args.antialias)]
         for k in sorted(set(frames) - set(todo)):
             progress.frame_done(k, True)
         results = run_frames(_render_one, todo,

@@ -242,8 +242,8 @@ def frame_record(run: RunOutput, k: int):
 def source_stamp(run: RunOutput, k: int) -> dict:
     """What the meshes of frame k were made from: the particle file's name, size and
     modification time. A run written again (``sphsolid run --overwrite``, or a frame
-    replaced by hand) changes it, so its frames are meshed again and rendered again (the
-    picture is current only while newer than the record); before, the old meshes were
+    replaced by hand) changes it, so its frames are meshed again and rendered again (a
+    picture is current only for the mesh record it was made from); before, the old meshes were
     kept as 'already meshed' (found in review, session 12)."""
     st = Path(run.frames[k]).stat()
     return {"file": Path(run.frames[k]).name, "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
@@ -272,6 +272,10 @@ def mesh_frame(out, k: int, settings: Settings, force: bool = False,
         rec = frame_record(run, k)
         return {"frame": k, "skipped": True, "meshes": rec["meshes"]}
     frame = run.read_frame(k)
+    # the record goes first and comes back last: a meshing stopped between its files
+    # leaves the frame unmeshed, not recorded as meshed with a mix of old and new files
+    # (found in review, session 14)
+    run.record_path(k).unlink(missing_ok=True)
     meshes = []
     for ph, method, mesh in phase_meshes(run, frame, settings):
         note = f"frame {k}, {ph.kind} {ph.name!r}, {method}"

@@ -24,6 +24,7 @@ headless (``-D``), writing to a temporary name that is renamed when it succeeds.
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -32,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .writers import write_text
+from .writers import write_json, write_text
 
 #: POV-Ray's binary and the Debian package that provides it
 POVRAY = "povray"
@@ -187,24 +188,52 @@ def render_path(out, k: int, ext: str = "png") -> Path:
     return Path(out) / "render" / f"frame_{k:05d}.{ext}"
 
 
-def render_is_current(run, k: int) -> bool:
-    """Frame k's picture exists and is newer than its meshes' record."""
+def _render_record(run, k: int, width: int, height: int, antialias: float):
+    """What frame k's picture is made from: the picture settings and the frame's mesh
+    record (its mesh settings and the particle file's stamp); None if it has no current
+    meshes."""
+    from .meshing import frame_is_meshed, frame_record
+
+    if not frame_is_meshed(run, k, None):
+        return None
+    return {"frame": k, "width": int(width), "height": int(height),
+            "antialias": float(antialias), "meshes": frame_record(run, k)}
+
+
+def render_is_current(run, k: int, width: int = 640, height: int = 480,
+                      antialias: float = 0.3) -> bool:
+    """Frame k's picture exists and was made at these picture settings from the frame's
+    current meshes (``render/frame_NNNNN.json`` holds what it was made from). Before
+    (found in review, session 14), a picture newer than the mesh record was current: a run
+    written again with ``--overwrite`` kept its old pictures until ``mesh`` had run, and a
+    new ``--width``/``--antialias`` changed nothing."""
     png = render_path(run.out, k)
-    rec = run.record_path(k)
-    return png.is_file() and rec.is_file() and png.stat().st_mtime >= rec.stat().st_mtime
+    want = _render_record(run, k, width, height, antialias)
+    if want is None or not png.is_file():
+        return False
+    try:
+        with open(render_path(run.out, k, "json"), encoding="utf-8") as fh:
+            have = json.load(fh)
+    except (OSError, ValueError):
+        return False
+    return have == want
 
 
 def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: float = 0.3,
                  threads: int = 1, force: bool = False) -> dict:
-    """Render frame k (meshing it first with the default settings if it has no meshes)."""
+    """Render frame k (meshing it first with the default settings if it has no current
+    meshes)."""
     from .meshing import Settings, frame_record, mesh_frame, open_run
 
     run = open_run(out)
     png = render_path(run.out, k)
     mesh_frame(run.out, k, Settings(), any_settings=True)
     record = frame_record(run, k)
-    if not force and render_is_current(run, k):
+    if not force and render_is_current(run, k, width, height, antialias):
         return {"frame": k, "skipped": True}
+    made_from = _render_record(run, k, width, height, antialias)
+    stamp = render_path(run.out, k, "json")
+    stamp.unlink(missing_ok=True)  # a picture without its record is never current
     pov = render_path(run.out, k, "pov")
     write_text(pov, pov_scene(run, k, record, width, height))
     binary = shutil.which(POVRAY)
@@ -225,6 +254,7 @@ def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: fl
         # POV-Ray's state file for continuing a trace (20 MB at 1600 x 1200), left when
         # the render is stopped
         tmp.with_suffix(".pov-state").unlink(missing_ok=True)
+    write_json(stamp, made_from)
     return {"frame": k, "skipped": False}
 
 
