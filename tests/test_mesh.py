@@ -345,6 +345,37 @@ def test_mesh_input_errors(tmp_path, capsys):
     assert rc == EXIT_SCENE and "no frame" in err
 
 
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_unreadable_frame_is_an_input_error_naming_it(tmp_path, capsys, jobs):
+    """A truncated, empty or fieldless particle file: one line naming it, exit 3, frames
+    finished before it kept. Before (found in review, session 14), ``meshio.read`` ended
+    the process with exit 1 (``sys.exit``), and a pool worker's end surfaced as a
+    ``BrokenProcessPool`` traceback."""
+    import meshio
+
+    out = make_run(tmp_path)
+    f1 = out / "particles" / "frame_00001.vtu"
+    good = f1.read_bytes()
+    m = meshio.read(f1)
+    del m.point_data["density"]
+    meshio.write(tmp_path / "fieldless.vtu", m)
+    cases = {"truncated": good[:3000], "empty": b"",
+             "fieldless": (tmp_path / "fieldless.vtu").read_bytes()}
+    for what, data in cases.items():
+        f1.write_bytes(data)
+        rc = main(["mesh", str(out), "--jobs", jobs, "--quiet", "--force"])
+        cap = capsys.readouterr()
+        assert rc == EXIT_SCENE, (what, cap.err)
+        lines = cap.err.strip().splitlines()
+        assert len(lines) == 1 and "frame_00001.vtu" in lines[0], (what, cap.err)
+        assert "Traceback" not in cap.err + cap.out
+        if what == "fieldless":
+            assert "density" in lines[0]
+        if jobs == "1":  # frame 0 came first and is kept
+            assert (out / "meshes" / "frame_00000.json").is_file()
+
+
 def test_parallel_jobs_write_the_same_files(tmp_path, capsys):
     """Two worker processes (each on its own Numba threads) write byte-identical files to
     one process meshing both frames."""

@@ -147,15 +147,35 @@ class RunOutput:
         return chosen
 
     def read_frame(self, k: int) -> dict:
+        """Frame k's particles; a file that is not a readable frame (truncated, empty, not
+        VTU, a field missing) is an :class:`InputError` naming it. ``meshio.read`` would
+        end the process (``sys.exit(1)``, which took a pool worker down with it: found in
+        review, session 14), so the VTU reader is called directly."""
         import meshio
 
-        m = meshio.read(self.frames[k])
-        pd = m.point_data
-        return {"x": np.asarray(m.points, dtype=np.float64),
-                "kind": np.asarray(pd["kind"]).astype(np.int64),
-                "body": np.asarray(pd["body"]).astype(np.int64),
-                "density": np.asarray(pd["density"], dtype=np.float64),
-                "id": np.asarray(pd["id"]).astype(np.int64)}
+        path = self.frames[k]
+        try:
+            m = meshio.vtu.read(path)
+            pd = m.point_data
+            frame = {"x": np.asarray(m.points, dtype=np.float64),
+                     "kind": np.asarray(pd["kind"]).astype(np.int64),
+                     "body": np.asarray(pd["body"]).astype(np.int64),
+                     "density": np.asarray(pd["density"], dtype=np.float64),
+                     "id": np.asarray(pd["id"]).astype(np.int64)}
+            n = frame["x"].shape[0]
+            if frame["x"].shape != (n, 3) or any(frame[f].shape != (n,) for f in
+                                                 ("kind", "body", "density", "id")):
+                raise ValueError("its fields do not have one value per particle")
+            if n and (frame["body"].min() < 0 or frame["body"].max() >= len(self.mass)):
+                raise ValueError("a body index is not one of the scene's")
+        except Exception as exc:  # noqa: BLE001 - every reader failure is the file's fault
+            what = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            if isinstance(exc, KeyError):
+                what = f"the field {exc} is missing"
+            raise InputError(f"{path}: frame {k} is not a readable particle frame ({what}); "
+                             f"run the scene again to write it (sphsolid run ... --overwrite)"
+                             ) from None
+        return frame
 
     def volumes(self, frame: dict, rows: np.ndarray) -> np.ndarray:
         b = frame["body"][rows]
