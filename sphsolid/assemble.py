@@ -113,6 +113,76 @@ def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float, up):
     return pr.speed_factor * v, f"{pr.speed_factor:g} x {v:.3g} m/s ({src})", v
 
 
+def _check_nozzles(file, emitters, lo, hi, d: float, positions) -> None:
+    """Refuse a nozzle whose particles would start in a wall, leave the container or start
+    inside a body (found in review, session 14: only the nozzle's centre was checked, so a
+    disc reaching into a wall passed ``validate`` and ``run`` stopped as unstable at its
+    first step, and a nozzle inside a body injected particles into it).
+
+    * Every particle of the disc, and of the layer one spacing ahead of it along the
+      direction, must lie at least d/2 inside every face of the container, as a body's
+      outermost particles do (the lattice sites ``lower + (k + 1/2) d``). The layer ahead
+      refuses a nozzle on a face that points out through it.
+    * A nozzle that starts at t = 0 must not have a disc particle inside a body (in the
+      lattice cell of one of its particles: an overlap, as two bodies claiming one site
+      are). Later nozzles are not checked: the bodies will have moved.
+    """
+    tol = 1e-9 * d
+    inner_lo, inner_hi = lo + 0.5 * d - tol, hi - 0.5 * d + tol
+    faces = ("x", "y", "z")
+    bodies = np.concatenate(positions) if positions else np.zeros((0, 3))
+    for k, em in enumerate(emitters):
+        here = f"emitters[{k}]"
+        for pts, what in ((em.disc, "its disc"), (em.disc + d * em.direction,
+                                                  "the layer one spacing ahead of its disc")):
+            low = pts < inner_lo
+            high = pts > inner_hi
+            if low.any() or high.any():
+                axis = int(np.argmax((low | high).any(axis=0)))
+                side = "lower" if low[:, axis].any() else "upper"
+                centre = np.asarray(em.spec.center, float)
+                centre_out = bool((centre < inner_lo).any() or (centre > inner_hi).any())
+                key = (f"{here}.center" if centre_out else
+                       f"{here}.radius" if what == "its disc" else f"{here}.direction")
+                raise SceneError(file, key,
+                                 f"nozzle {em.spec.name!r}: {what} reaches within d/2 = "
+                                 f"{0.5 * d:g} m of the container's {side} {faces[axis]} face "
+                                 f"or beyond it; its particles would start in the wall or "
+                                 f"outside (move the nozzle inward, shrink its radius or turn "
+                                 f"it into the container)")
+        if em.spec.start > 0.0 or not len(bodies):
+            continue
+        inside = _inside_bodies(em.disc, bodies, lo, d)
+        if inside.any():
+            p = em.disc[np.argmax(inside)]
+            raise SceneError(file, f"{here}.center",
+                             f"nozzle {em.spec.name!r} starts inside a body: "
+                             f"{int(inside.sum())} of its {len(em.disc)} disc particles (e.g. "
+                             f"at {np.round(p, 6).tolist()} m) lie in the volume of a body's "
+                             f"particles (move the nozzle out of the bodies or give it a later "
+                             f"start)")
+
+
+def _inside_bodies(points, sites, lo, d: float) -> np.ndarray:
+    """Which points lie inside the union of the lattice cells (edge d) of ``sites``, the
+    particles of bodies at t = 0, which sit on the scene's lattice ``lo + (k + 1/2) d``. A
+    point on a face between two claimed cells is inside; one on the union's outer surface
+    is not (each of the 8 points 1e-9 d away diagonally must fall in a claimed cell)."""
+    k = np.rint((sites - lo) / d - 0.5).astype(np.int64)
+    base = k.min(axis=0) - 1
+    dims = k.max(axis=0) - base + 2
+    lin = lambda c: ((c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2])  # noqa: E731
+    claimed = np.unique(lin(k - base))
+    inside = np.ones(len(points), dtype=bool)
+    for s in np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).T.reshape(-1, 3):
+        c = np.floor((points + 1e-9 * d * s - lo) / d).astype(np.int64) - base
+        ok = np.all((c >= 0) & (c < dims), axis=1)
+        hit = np.zeros(len(points), dtype=bool)
+        hit[ok] = np.isin(lin(c[ok]), claimed)
+        inside &= hit
+    return inside
+
+
 def available_memory() -> int:
     """Physical memory of this machine [bytes]."""
     import os
@@ -241,6 +311,7 @@ def assemble(scene, file="") -> Assembly:
                          "the Young's modulus is too large for the density")
     emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0)
                 for k, e in enumerate(scene.emitters)]
+    _check_nozzles(file, emitters, lo, hi, d, positions)
     for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too (review:
         # an emitter-only fluid's viscosity was left out of the viscous time-step limit)
         nu_max = max(nu_max, materials[e.material][1].kinematic_viscosity)

@@ -446,6 +446,51 @@ def test_emitter_budget_too_large_for_memory_is_refused(write, capsys):
     assert_scene_error(capsys, path, "simulation.particle_spacing", "GiB", "emitter budgets")
 
 
+
+def _nozzle(center, direction=(0.0, 0.0, -1.0), radius=0.02, start=0.0):
+    return textwrap.dedent(f"""
+    [[emitters]]
+    name = "tap"
+    material = "water"
+    center = {list(center)}
+    direction = {list(direction)}
+    radius = {radius}
+    start = {start}
+    speed = 1.0
+    max_particles = 1000
+    """)
+
+
+@pytest.mark.parametrize("nozzle, key, fragment", [
+    # the disc (in the y-z plane) reaches the top wall: z up to 0.12 m in a 0.1 m box
+    (_nozzle((0.05, 0.05, 0.08), (1.0, 0.0, 0.0), 0.04), "emitters[0].radius", "upper z face"),
+    # the centre itself within d/2 of the x wall
+    (_nozzle((0.095, 0.05, 0.08)), "emitters[0].center", "upper x face"),
+    # on the lid's inner layer, pointing out through it
+    (_nozzle((0.05, 0.05, 0.09), (0.0, 0.0, 1.0)), "emitters[0].direction", "one spacing ahead"),
+    # inside the block (0 ... 0.06 m) at t = 0
+    (_nozzle((0.03, 0.03, 0.03)), "emitters[0].center", "inside a body"),
+])
+def test_nozzle_in_a_wall_or_a_body_is_refused(write, capsys, nozzle, key, fragment):
+    """Every particle a nozzle places (its disc and the layer one spacing ahead) must start
+    d/2 inside the container, and a nozzle starting at t = 0 not inside a body. Before
+    (found in review, session 14), only the centre was checked: a disc reaching into a
+    wall passed ``validate`` and ``run`` stopped at its first step as unstable (exit 4),
+    and a nozzle inside a body injected particles into it (14% compression)."""
+    path = write(scene_text(extra=nozzle))
+    assert_scene_error(capsys, path, key, fragment)
+
+
+@pytest.mark.parametrize("nozzle", [
+    _nozzle((0.05, 0.05, 0.09)),  # on the lid's inner layer, pointing down
+    _nozzle((0.03, 0.03, 0.07)),  # just above the block
+    _nozzle((0.03, 0.03, 0.03), start=0.05),  # inside the block, but later
+])
+def test_nozzles_that_place_particles_in_free_space_are_accepted(write, capsys, nozzle):
+    rc, out, err = run_cli(capsys, "validate", write(scene_text(extra=nozzle)))
+    assert rc == EXIT_OK, err
+
+
 def test_huge_mesh_is_refused_without_sampling_its_bounding_box(write, capsys):
     """A mesh scaled far beyond the container: its bounding box is clipped to the container
     before any lattice site is made (unclipped it would need hundreds of GiB)."""
