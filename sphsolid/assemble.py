@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .emitter import Emitter
+from .physics.viscosity_paper import max_effective_viscosity
 from .geometry import Lattice, sample_bodies
 from .geometry.sampling import GeometryError
 from .kernels import KERNEL_SETS, KernelSet, lattice_sum
@@ -280,13 +281,13 @@ def assemble(scene, file="") -> Assembly:
     up = up / np.linalg.norm(up) if np.linalg.norm(up) > 0 else np.array([0.0, 0.0, 1.0])
     floor_level = float(min(np.dot(corner, up) for corner in
                             np.array(np.meshgrid(*zip(lo, hi))).T.reshape(-1, 3)))
-    nu_max = 0.0
+    present = {}  # the materials that have particles, for the viscous limit
     for b, (body, p) in enumerate(zip(scene.bodies, positions)):
         p = _cell_ordered(p, lo - (c.layers + 1) * d, H)
         mi, mat = materials[body.material]
         m = mat.density / delta0
         k = Kind.FLUID if mat.kind == "fluid" else Kind.SOLID
-        nu_max = max(nu_max, mat.kinematic_viscosity)
+        present[mat.name] = mat
         state.append(kind=np.full(len(p), k, np.int8), body=np.full(len(p), b),
                      id=state.next_ids(len(p)), phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
                      mass=np.full(len(p), m), rest_density=np.full(len(p), mat.density),
@@ -314,7 +315,12 @@ def assemble(scene, file="") -> Assembly:
     _check_nozzles(file, emitters, lo, hi, d, positions)
     for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too (review:
         # an emitter-only fluid's viscosity was left out of the viscous time-step limit)
-        nu_max = max(nu_max, materials[e.material][1].kinematic_viscosity)
+        present[e.material] = materials[e.material][1]
+    # Eq. (7)'s pair viscosity (mu_a + mu_b) / 2 between materials (review, session 14:
+    # the largest material nu alone let a light particle next to heavy water blow up)
+    nu_max = max_effective_viscosity([m.density for m in present.values()],
+                                     [m.density * m.kinematic_viscosity
+                                      for m in present.values()])
     walled = np.ones((3, 2), dtype=np.bool_)
     if c.type == "floor":
         walled[:] = False

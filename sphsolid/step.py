@@ -176,10 +176,10 @@ class Viscosity(Pass):
                         s.v, s.volume, s.viscosity, sim.start, sim.index, s.force)
 
     def dt_limits(self, sim, v_max, a_max):
-        # nu_max: the largest material kinematic viscosity. Between materials Eq. (7)'s
-        # (mu_i + mu_j) / 2 gives i an effective (mu_i + mu_j) / (2 rho_i), which can exceed
-        # it (a duck_float duck particle next to water: 5.5x); it does not bind in any
-        # shipped scene (duck_float: 2e-3 s against the acoustic 1.8e-4 s).
+        # nu_max: the largest effective kinematic viscosity (mu_a + mu_b) / (2 rho_a) of
+        # Eq. (7) over the materials present (viscosity_paper.max_effective_viscosity);
+        # it does not bind in any shipped scene (duck_float: 2e-3 s against the acoustic
+        # 1.8e-4 s).
         if self.nu_max > 0.0:
             return (("viscous", sim.rule.viscous_factor * sim.h * sim.h / self.nu_max),)
         return ()

@@ -42,6 +42,61 @@ def test_an_emitted_fluid_s_viscosity_sets_the_viscous_limit():
     assert lim["viscous"] == pytest.approx(0.125 * h * h / nu, rel=1e-12)
 
 
+
+def test_the_viscous_limit_takes_the_pair_viscosity_between_materials():
+    """duck_float: water (1000 kg/m^3) and a duck (100 kg/m^3), both nu = 0.01 m^2/s. Eq. (7)
+    gives a duck particle next to water the viscosity (mu_w + mu_d) / (2 rho_d) = 5.5 nu,
+    and the limit is 0.125 h^2 over that (before, over nu alone: found in review, session
+    14)."""
+    nu = 0.01
+    scene, asm, lim = limits("duck_float.toml", ["materials[0].kinematic_viscosity=0.01",
+                                                 "materials[1].kinematic_viscosity=0.01",
+                                                 "physics.viscosity={}"])
+    assert asm.nu_max == pytest.approx((1000.0 + 100.0) * nu / (2.0 * 100.0), rel=1e-12)
+    assert lim["viscous"] == pytest.approx(0.125 * asm.h ** 2 / asm.nu_max, rel=1e-12)
+
+
+@pytest.mark.parametrize("ratio", [10.0, 100.0])
+def test_a_light_particle_in_viscous_water_is_stable_at_the_pair_limit(ratio):
+    """Why the pair viscosity sets the limit: one light particle (rho0 / ratio, the same nu)
+    moving in a block of water, stepped by Eq. (7) alone with explicit Euler. At 0.125 h^2
+    over the effective viscosity its speed decays; at 0.125 h^2 / nu (the old limit) it
+    grows without bound."""
+    from sphsolid.kernels import KERNEL_SETS, lattice_sum
+    from sphsolid.neighbors import brute_force_neighbors
+    from sphsolid.physics.viscosity_paper import max_effective_viscosity, viscosity_force
+
+    ks = KERNEL_SETS["cubic"]
+    d = 0.01
+    H = 2.0 * d
+    h = 0.5 * H
+    a = (np.arange(9) + 0.5) * d
+    x = np.ascontiguousarray(np.stack([c.ravel() for c in np.meshgrid(a, a, a,
+                                                                     indexing="ij")], 1))
+    vol = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
+    centre = int(np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1)))
+    rho = np.full(len(x), 1000.0)
+    rho[centre] = 1000.0 / ratio
+    nu = 0.5
+    mu = rho * nu
+    mass = rho * vol
+    start, index = brute_force_neighbors(x, H, 0)
+    nu_eff = max_effective_viscosity([1000.0, 1000.0 / ratio], [1000.0 * nu, 1000.0 * nu / ratio])
+    assert nu_eff == pytest.approx(nu * (1.0 + ratio) / 2.0, rel=1e-12)
+
+    def speed_after(dt, steps=40):
+        v = np.zeros_like(x)
+        v[centre, 0] = 1.0
+        for _ in range(steps):
+            f = np.zeros_like(x)
+            viscosity_force(ks.laplacian, ks.gradient, H, 0, x, v, vol, mu, start, index, f)
+            v += dt * f / mass[:, None]
+        return float(np.linalg.norm(v[centre]))
+
+    assert speed_after(0.125 * h * h / nu_eff) < 0.5
+    assert speed_after(0.125 * h * h / nu) > 10.0
+
+
 def test_elastic_limit_is_the_cfl_number_over_the_p_wave_speed():
     """duck_float's light duck (the scene's E, nu and rho = 100 kg/m^3, which makes the
     elastic limit bind there): dt <= cfl h / (c_p + v) with the P-wave speed

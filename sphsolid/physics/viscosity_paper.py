@@ -7,6 +7,20 @@ weight comes from the kernel set (Müller's viscosity kernel, or Brookshaw's gra
 for the cubic spline; both positive, see ``kernels.laplacian``). The pair term is
 antisymmetric, so linear momentum is conserved. Walls are at rest and take the fluid
 particle's own viscosity (no-slip).
+
+Time-step limit (physics.md §4.2: ``dt <= 0.125 h^2 / nu``, Morris et al. 1997). Between
+materials Eq. (7) gives particle i of material a next to b the pair viscosity
+``(mu_a + mu_b) / 2`` on i's density, an effective kinematic viscosity
+``(mu_a + mu_b) / (2 rho_a)``, which for the light side of an interface exceeds both
+materials' own nu (1:10 at equal nu: 5.5 nu; 1:1000: 500 nu). The limit takes the largest
+of these over the materials present (:func:`max_effective_viscosity`), not the largest
+material nu: at that, a light particle moving in heavy water gained speed every step
+(``tests/test_time_step_limits.py``).
+
+The pair force runs along ``v_j - v_i``, not along ``x_ij``: it conserves linear momentum
+but not angular momentum, and it damps a rigid rotation, which a central (Morris-type)
+form would not. That is the paper's (and Müller 2003's) form, kept; the Monaghan
+artificial viscosity, which acts along ``x_ij``, conserves both.
 """
 from __future__ import annotations
 
@@ -17,6 +31,18 @@ from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, laplacian
 from .boundary_akinci2012 import neighbour_velocity
+
+
+def max_effective_viscosity(rest_density, mu) -> float:
+    """The largest effective kinematic viscosity [m^2/s] that Eq. (7) gives a particle:
+    ``max over a, b of (mu_a + mu_b) / (2 rho_a)`` over the materials present (rest
+    densities [kg/m^3] and dynamic viscosities [Pa s]), ``a == b`` (nu_a, and a wall,
+    which takes the particle's own mu) included; 0 for no material."""
+    rho = np.asarray(rest_density, dtype=np.float64)
+    mu = np.asarray(mu, dtype=np.float64)
+    if rho.size == 0:
+        return 0.0
+    return float(np.max((mu[:, None] + mu[None, :]) / (2.0 * rho[:, None])))
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
