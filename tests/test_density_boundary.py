@@ -265,12 +265,10 @@ def test_calibration_holds_for_other_kernels_and_layers(tmp_path, kernel, ratio,
     assert away.sum() > 0
     for layer in range(m):
         sel = away & (k[:, 2] == layer)
-        if layer == 0:
-            # the calibration is defined on this layer: exact
-            np.testing.assert_allclose(s.density[nb:][sel], 1000.0, rtol=1e-6)
-        else:
-            # deeper layers near the wall (only with H > 2d) keep a small residual
-            np.testing.assert_allclose(s.density[nb:][sel], 1000.0, rtol=0.05)
+        # the calibration is defined on layer 0; the deeper layers that still see the wall
+        # (only with H > 2d) come out exact too (they were held to 5% before review,
+        # session 14: they agree to 1e-9)
+        np.testing.assert_allclose(s.density[nb:][sel], 1000.0, rtol=1e-6)
 
 
 def test_cell_list_and_brute_force_give_the_same_density(tmp_path):
@@ -288,3 +286,60 @@ def test_cell_list_and_brute_force_give_the_same_density(tmp_path):
     # the same sums in another order, equal to round-off (a 30-term sum: ~1e-15)
     np.testing.assert_allclose(a[s.n_boundary:], b[s.n_boundary:], rtol=1e-13, atol=0.0)
     assert isinstance(sim.cells, CellList)
+
+
+@pytest.mark.parametrize("kernel, ratio, tol", [("cubic", 2.0, 1e-6), ("cubic", 2.6, 5e-3),
+                                                ("mueller2003", 2.0, 5e-3)])
+def test_uniform_pressure_pushes_no_fluid_particle_off_the_floor(tmp_path, kernel, ratio, tol):
+    """Pressure mirroring (Akinci et al. 2012; ``pressure_wcsph.pressure_pair``): a wall
+    particle takes the fluid particle's own pressure. In a fluid at rest at one uniform
+    pressure P, the particles of the floor layers (away from the side walls) then feel no
+    net pressure force, in both the pressure pass and the fused pressure + artificial
+    viscosity pass: the calibrated wall volumes complete the gradient sum of the cut
+    support. Without mirroring (P_b = 0, found untested in review, session 14) they would
+    be pushed by P V_i sum_b V_b grad W, the scale the bound is relative to. The
+    calibration makes the density exact; the gradient sum is complete to 1e-9 at H = 2d
+    with the cubic spline and to about 1.4e-3 at H = 2.6d (measured)."""
+    from sphsolid.physics.pressure_av_fused import pressure_and_viscosity_force
+    from sphsolid.physics.pressure_wcsph import pressure_force
+
+    scene, asm = box_scene(tmp_path, d=0.02, ratio=ratio, kernel=kernel, wx=0.24, wy=0.24)
+    s = asm.state
+    nb = s.n_boundary
+    Simulation(scene, asm).refresh_fields()
+    grad = asm.kernels.gradient
+    start, index = brute_force_neighbors(s.x, asm.H, nb)
+    P = 5.0e3  # Pa
+    pressure = np.zeros(len(s.x))
+    pressure[nb:] = P
+    k, n_side = fluid_layers(asm)
+    margin = int(np.ceil(ratio)) + 1
+    away = np.all((k[:, :2] >= margin) & (k[:, :2] <= n_side[:2] - 1 - margin), axis=1)
+    floor = away & (k[:, 2] < int(np.ceil(ratio)))
+    assert floor.sum() > 0
+    forces = {}
+    for name in ("pressure", "fused"):
+        f = np.zeros_like(s.x)
+        if name == "pressure":
+            pressure_force(grad, asm.H, nb, s.x, s.volume, pressure, start, index, f)
+        else:
+            pressure_and_viscosity_force(grad, asm.H, 0.0, asm.c, nb, s.x, np.zeros_like(s.x),
+                                         s.mass, s.density, s.rest_density, s.volume,
+                                         pressure, start, index, f)
+        forces[name] = f[nb:][floor]
+    # scale: P V_i |sum_b V_b grad_i W_ib| on the first layer, computed directly
+    scale = 0.0
+    for i in np.flatnonzero(floor)[:50] + nb:
+        g = np.zeros(3)
+        for kk in range(start[i - nb], start[i - nb + 1]):
+            j = index[kk]
+            if j < nb:
+                r = s.x[i] - s.x[j]
+                dist = np.linalg.norm(r)
+                if dist > 0:
+                    from sphsolid.kernels import dw
+                    g += s.volume[j] * dw(grad, dist, asm.H) * r / dist
+        scale = max(scale, P * s.volume[i] * np.linalg.norm(g))
+    assert scale > 0.0
+    for name, f in forces.items():
+        assert np.abs(f).max() < tol * scale, (name, np.abs(f).max(), scale)
