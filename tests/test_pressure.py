@@ -153,6 +153,54 @@ def test_viscous_force_is_mu_times_the_laplacian_of_v(kernel_set, tol):
     assert np.abs(force[inner] / volume[inner, None]).max() < 1e-10 * mu * A / d
 
 
+
+@pytest.mark.parametrize("kernel_set", ["cubic", "mueller2003"])
+def test_a_wall_drags_like_resting_fluid_of_the_particle_s_own_viscosity(kernel_set):
+    """No-slip walls in Eq. (7): a wall particle is at rest and takes the fluid particle's
+    own viscosity. A slab sliding at U over two wall layers then feels exactly the force it
+    would feel over two layers of resting fluid particles of that viscosity and the walls'
+    volume: same forces to round-off, a drag against U on the layers within H of the wall
+    and none above. Dropping the wall pairs, or giving them mu_b = 0 or the walls' stored
+    velocity, fails it (the wall's term was found untested in review, session 14)."""
+    ks = KERNEL_SETS[kernel_set]
+    d = 0.01
+    H = 2.0 * d
+    g = lattice(8, d)
+    walls = g[g[:, 2] < 2 * d]
+    fluid = g[g[:, 2] >= 2 * d]
+    x = np.ascontiguousarray(np.vstack([walls, fluid]))
+    nb = len(walls)
+    vol = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
+    vol[:nb] *= 0.9  # any wall volume: the resting fluid copy has the same
+    mu = 2.0e-3
+    viscosity = np.full(len(x), mu)
+    viscosity[:nb] = 123.0  # never read for a wall pair: the fluid particle's own mu is
+    v = np.zeros_like(x)
+    U = 0.3
+    v[nb:, 0] = U
+    v[:nb] = 7.0  # a wall's stored velocity is dropped: walls are at rest
+    f_wall = np.zeros_like(x)
+    start, index = brute_force_neighbors(x, H, nb)
+    viscosity_force(ks.laplacian, ks.gradient, H, nb, x, v, vol, viscosity, start, index,
+                    f_wall)
+    still = v.copy()
+    still[:nb] = 0.0
+    resting = viscosity.copy()
+    resting[:nb] = mu
+    f_fluid = np.zeros_like(x)
+    start, index = brute_force_neighbors(x, H, 0)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, still, vol, resting, start, index,
+                    f_fluid)
+    fx = f_wall[nb:, 0]
+    np.testing.assert_allclose(f_wall[nb:], f_fluid[nb:], rtol=0.0,
+                               atol=1e-12 * np.abs(fx).max())
+    z = x[nb:, 2]
+    near = z < 1.5 * d + H - 1e-9  # within H of the top wall layer (z = 1.5 d)
+    inner = np.all((x[nb:, :2] > H) & (x[nb:, :2] < 8 * d - H), axis=1)
+    assert (fx[near & inner] < 0.0).all()
+    assert np.abs(fx[~near & inner & (z < 8 * d - H)]).max() < 1e-10 * np.abs(fx).max()
+
+
 # --------------------------------------------------------------------------- equation of state
 C = 12.0
 C2 = C * C
