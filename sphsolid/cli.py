@@ -105,19 +105,40 @@ def cmd_validate(args) -> int:
     return EXIT_OK
 
 
-def _prepare_out(out: Path, overwrite: bool) -> None:
-    if (out / "run.json").exists() or (out / "particles").exists():
-        if not overwrite:
+#: what a run writes in OUT (``meshes/`` and ``render/`` by ``mesh`` and ``render``)
+_RUN_FILES = ("particles", "failure_dump.vtu", "run.json", "particles.pvd", "walls.vtu",
+              "scene.toml", "checkpoint.npz", "meshes", "render")
+
+
+def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
+    """Make OUT ready for a fresh run. A run there is replaced only with ``--overwrite``,
+    its meshes and pictures with it (they show the run replaced). A folder that is not a
+    run but holds a file of a run's name (a scene.toml of the user's, say) is left alone
+    unless ``--overwrite``; the scene being run is never overwritten. Before (found in
+    review, session 14), only ``run.json`` and ``particles/`` were looked for: a run in a
+    folder holding the user's own ``scene.toml`` replaced it silently, and ``--overwrite``
+    kept the replaced run's meshes and pictures beside the new frames."""
+    if scene_path is not None and (out / "scene.toml").exists() and \
+            (out / "scene.toml").resolve() == Path(scene_path).resolve():
+        raise FileExistsError(f"--out {out} would overwrite the scene being run ({scene_path}) "
+                              f"with its resolved copy; choose another --out")
+    is_run = (out / "run.json").exists() or (out / "particles").exists()
+    clash = [name for name in _RUN_FILES if (out / name).exists()]
+    if not clash:
+        return
+    if not overwrite:
+        if is_run:
             raise FileExistsError(f"{out} already holds a run; pass --resume to continue it, "
-                                  f"--overwrite to replace it "
-                                  f"or choose another --out")
-        for name in ("particles", "failure_dump.vtu", "run.json", "particles.pvd", "walls.vtu",
-                     "scene.toml", "checkpoint.npz"):
-            p = out / name
-            if p.is_dir():
-                shutil.rmtree(p)
-            elif p.exists():
-                p.unlink()
+                                  f"--overwrite to replace it or choose another --out")
+        raise FileExistsError(f"{out} is not a run folder but holds {', '.join(clash)}, which "
+                              f"a run would replace; choose another --out, or pass "
+                              f"--overwrite to replace them")
+    for name in clash:
+        p = out / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
 
 
 def _checkpoint_to_resume(out: Path):
@@ -152,7 +173,7 @@ def cmd_run(args) -> int:
                                      f"--out")
         resume = _checkpoint_to_resume(out) if args.resume else None
         if resume is None:
-            _prepare_out(out, args.overwrite)
+            _prepare_out(out, args.overwrite, args.scene)
         out.mkdir(parents=True, exist_ok=True)
     except CheckpointError as exc:
         _err(str(exc))

@@ -417,6 +417,68 @@ def test_run_into_folder_holding_a_run(write, tmp_path, capsys, restore_threads)
     assert run_json.stat().st_mtime_ns == stamp
 
 
+
+def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, restore_threads):
+    """A folder that is not a run but holds files of a run's names (the user's own
+    scene.toml and walls.vtu): exit 5 and the files kept, unless --overwrite; the scene
+    being run is never overwritten, not even with --overwrite. Before (found in review,
+    session 14), both files were replaced silently."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    own = out / "scene.toml"
+    own.write_text(scene_text() + "# my notes\n", encoding="utf-8")
+    (out / "walls.vtu").write_text("mine")
+    rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet")
+    assert rc == EXIT_OUTPUT and err.count("\n") == 1, err
+    assert "not a run folder" in err and "scene.toml" in err and "walls.vtu" in err
+    for extra in ((), ("--overwrite",)):
+        rc, _, err = run_cli(capsys, "run", own, "--out", out, "--quiet", *extra)
+        assert rc == EXIT_OUTPUT and "scene being run" in err, err
+    assert own.read_text(encoding="utf-8").endswith("# my notes\n")
+    assert (out / "walls.vtu").read_text() == "mine"
+    rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet",
+                         "--overwrite", "--threads", "1")
+    assert rc == EXIT_OK, err
+    assert json.loads((out / "run.json").read_text())["status"] == "completed"
+
+
+def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, capsys,
+                                                             restore_threads):
+    """``--overwrite`` replaces a run with its ``meshes/`` and ``render/``: they show the
+    run replaced (before, review session 14: a shorter new run kept the old run's meshes of
+    the frames beyond its end)."""
+    path = write(scene_text())
+    out = tmp_path / "out"
+    assert run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")[0] == EXIT_OK
+    for folder in ("meshes", "render"):
+        (out / folder).mkdir()
+        (out / folder / "frame_00007.json").write_text("{}")
+    rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1",
+                         "--overwrite")
+    assert rc == EXIT_OK, err
+    assert not (out / "meshes").exists() and not (out / "render").exists()
+
+
+def test_an_empty_output_dir_and_a_reused_emitter_name_are_refused(write, capsys):
+    """``output.dir = ""`` would write into the working folder; an emitter sharing a body's
+    or another emitter's name would make run.json's reports ambiguous (review, session
+    14)."""
+    assert_scene_error(capsys, write(scene_text()), "output.dir", "does not name a folder",
+                       argv=("--set", 'output.dir=""'))
+    tap = textwrap.dedent("""
+    [[emitters]]
+    name = "{name}"
+    material = "water"
+    center = [0.05, 0.05, 0.09]
+    radius = 0.02
+    speed = 1.0
+    max_particles = 100
+    """)
+    for extra, key in ((tap.format(name="block"), "emitters[0].name"),
+                       (tap.format(name="a") + tap.format(name="a"), "emitters[1].name")):
+        assert_scene_error(capsys, write(scene_text(extra=extra)), key, "already")
+
+
 def test_scene_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
     """A spacing that would need far more memory than the machine has: exit 3, one line."""
     from sphsolid.cli import main

@@ -262,6 +262,14 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         if m.kind == "fluid" and m.youngs_modulus is not None:
             raise SceneError(file, f"materials[{i}].youngs_modulus",
                              "only solid materials have a Young's modulus")
+    if not scene.output.dir.strip() or "\x00" in scene.output.dir:
+        raise SceneError(file, "output.dir", f"{scene.output.dir!r} does not name a folder")
+    taken = {b.name for b in bodies}
+    for i, e in enumerate(scene.emitters):  # names appear in run.json and the reports
+        if e.name in taken:
+            raise SceneError(file, f"emitters[{i}].name",
+                             f"the name {e.name!r} is already a body's or an emitter's")
+        taken.add(e.name)
     kinds = {m.name: m.kind for m in scene.materials}
     for i, b in enumerate(bodies):
         held = (b.hold_lower is not None, b.hold_upper is not None)
