@@ -479,6 +479,32 @@ def test_an_empty_output_dir_and_a_reused_emitter_name_are_refused(write, capsys
         assert_scene_error(capsys, write(scene_text(extra=extra)), key, "already")
 
 
+
+def test_a_run_s_files_are_readable_by_others(write, tmp_path, capsys, restore_threads):
+    """Every file a run and ``mesh`` write gets the umask's usual mode (rw-r--r-- under
+    022), not the temporary file's private 0600 (found in review, session 14: frames,
+    run.json, scene.toml and the checkpoint were 0600)."""
+    import stat
+
+    from sphsolid.io.files import FILE_MODE
+
+    old = os.umask(0o022)
+    try:
+        out = tmp_path / "out"
+        rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet",
+                             "--threads", "1")
+        assert rc == EXIT_OK, err
+        assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == EXIT_OK
+    finally:
+        os.umask(old)
+    files = [p for p in out.rglob("*") if p.is_file()]
+    assert len(files) > 6 and (out / "checkpoint.npz") in files
+    assert any(p.suffix == ".ply" for p in files)
+    for p in files:
+        assert stat.S_IMODE(p.stat().st_mode) == FILE_MODE, p
+    assert FILE_MODE & stat.S_IROTH
+
+
 def test_scene_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
     """A spacing that would need far more memory than the machine has: exit 3, one line."""
     from sphsolid.cli import main

@@ -10,8 +10,21 @@ import tempfile
 from pathlib import Path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+#: the mode of every file written: the usual rw-r--r-- (under the umask of the start)
+FILE_MODE = 0o666 & ~_umask()
+
+
 def atomic_write(path, write_fn, suffix: str = "") -> None:
-    """Call ``write_fn(tmp_path)`` to write a temporary file, then rename it to ``path``."""
+    """Call ``write_fn(tmp_path)`` to write a temporary file, then rename it to ``path``.
+    The file gets :data:`FILE_MODE`, not the temporary file's private 0600, so that other
+    users (a viewer, a render farm) can read the frames: before (found in review, session
+    14), the run's own files were 0600 and only the meshes were made readable."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix,
@@ -19,6 +32,7 @@ def atomic_write(path, write_fn, suffix: str = "") -> None:
     os.close(fd)
     try:
         write_fn(tmp)
+        os.chmod(tmp, FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

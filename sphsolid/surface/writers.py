@@ -17,7 +17,6 @@ counter-clockwise seen from outside and carry outward unit vertex normals.
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 
@@ -25,31 +24,12 @@ from ..io.files import atomic_write
 from .field import SurfaceMesh
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_MODE = 0o666 & ~_umask()
-
-
-def _atomic(path, write_fn) -> None:
-    """``io.files.atomic_write``, then the usual ``rw-r--r--`` (umask) mode instead of the
-    temporary file's private 0600, so viewers run by other users can read the file."""
-    def write(tmp):
-        write_fn(tmp)
-        os.chmod(tmp, _MODE)
-
-    atomic_write(path, write)
-
-
 def write_text(path, text: str) -> None:
     def write(tmp):
         with open(tmp, "w", encoding="utf-8") as fh:
             fh.write(text)
 
-    _atomic(path, write)
+    atomic_write(path, write)
 
 
 def write_json(path, data) -> None:
@@ -82,7 +62,7 @@ def write_ply(path, mesh: SurfaceMesh, comment: str = "") -> None:
             fh.write(vert.tobytes())
             fh.write(face.tobytes())
 
-    _atomic(path, write)
+    atomic_write(path, write)
 
 
 def obj_text(mesh: SurfaceMesh, comment: str = "") -> str:
