@@ -516,6 +516,51 @@ def test_a_meshing_stopped_between_its_files_leaves_the_frame_unmeshed(tmp_path,
     assert rc == EXIT_OK and "1 frame meshed, 0 already meshed" in err, err
 
 
+
+def test_mesh_names_never_collide(tmp_path):
+    """Fluid meshes are named after their material and solid ones after their body; a clash
+    gets a suffix checked against every name already taken, and names that would share a
+    POV-Ray identifier ("a-b", "a_b") or a file on a case-blind file system ("Duck",
+    "duck") are kept apart too. Before (found in review, session 14), a fluid "water" and
+    solid bodies "water" and "water_2" gave two solids the files water_2_NNNNN.*."""
+    from sphsolid.surface.meshing import RunOutput
+    from sphsolid.surface.writers import pov_identifier
+
+    def box(name, x0):
+        return (f'[[bodies]]\nname = "{name}"\nmaterial = "rubber"\nshape = "box"\n'
+                f"lower = [{x0}, 0.0, 0.0]\nupper = [{x0 + 0.04}, 0.04, 0.04]\n")
+
+    out = tmp_path / "run"
+    (out / "particles").mkdir(parents=True)
+    (out / "particles" / "frame_00000.vtu").write_bytes(b"")  # not read here
+    text = textwrap.dedent("""
+        [simulation]
+        particle_spacing = 0.01
+        [container]
+        lower = [0.0, 0.0, 0.0]
+        upper = [0.5, 0.1, 0.1]
+        [[materials]]
+        name = "water"
+        [[materials]]
+        name = "rubber"
+        kind = "solid"
+        density = 1100.0
+        youngs_modulus = 1.0e5
+        [physics.pressure]
+        [physics.elasticity]
+    """)
+    text += "".join(box(n, 0.05 * k) for k, n in enumerate(
+        ["water", "water_2", "a-b", "a_b", "Duck", "duck"]))
+    text += ('[[bodies]]\nname = "pool"\nmaterial = "water"\nshape = "box"\n'
+             "lower = [0.35, 0.0, 0.0]\nupper = [0.45, 0.1, 0.05]\n")
+    (out / "scene.toml").write_text(text, encoding="utf-8")
+    names = [p.name for p in RunOutput(out).phases]
+    assert len(names) == 7
+    assert names[0] == "water" and "water_2" in names  # the fluid keeps its material's name
+    keys = {pov_identifier(n).lower() for n in names}
+    assert len(keys) == len(names), names
+
+
 def test_mesh_a_folder_of_runs(tmp_path, capsys):
     """``sphsolid run scenes/duck_stream.toml`` writes to the scene's ``out/duck_stream``;
     ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/`` (before:

@@ -116,12 +116,19 @@ class RunOutput:
             if mats[b.material].kind == "solid":
                 phases.append(Phase(_safe(b.name), "solid", b.material, (i,),
                                     b if b.shape == "mesh" else None))
-        seen: dict[str, int] = {}
-        for p in phases:  # unique file names (a fluid material named like a solid body)
-            n = seen.get(p.name, 0)
-            seen[p.name] = n + 1
-            if n:
-                p.name = f"{p.name}_{n + 1}"
+        # unique file names and POV-Ray identifiers (a fluid material named like a solid
+        # body; "a-b" and "a_b" share an identifier; "Duck" and "duck" a file on a
+        # case-blind file system): each name is checked against every name already taken,
+        # suffixes included (before, review session 14: a renamed "water" became "water_2"
+        # beside a body already named "water_2", and both wrote the same files)
+        taken: set[str] = set()
+        for p in phases:
+            name, n = p.name, 1
+            while pov_identifier(name).lower() in taken:
+                n += 1
+                name = f"{p.name}_{n}"
+            taken.add(pov_identifier(name).lower())
+            p.name = name
         return phases
 
     def select(self, spec: str | None) -> list[int]:
