@@ -304,7 +304,7 @@ def assemble(scene, file="") -> Assembly:
         raise SceneError(file, "physics.pressure.speed_of_sound",
                          f"the speed of sound would be {cs} m/s ({src}): it must be a finite "
                          f"positive number; give speed_of_sound")
-    rest, lam, mu, cp, held = _solids(scene, state, kernels, H, delta0)
+    rest, lam, mu, cp, held = _solids(scene, state, kernels, H, delta0, file)
     if not math.isfinite(cp):
         k = next(i for i, m in enumerate(scene.materials) if m.kind == "solid")
         raise SceneError(file, f"materials[{k}].youngs_modulus",
@@ -344,8 +344,10 @@ def _cell_ordered(p: np.ndarray, origin, H: float) -> np.ndarray:
     return p[np.lexsort((p[:, 0], cell[:, 0], cell[:, 1], cell[:, 2]))]
 
 
-def _solids(scene, state, kernels, H, delta0):
-    """Rest configuration and Lamé parameters of every solid particle; held particles."""
+def _solids(scene, state, kernels, H, delta0, file=""):
+    """Rest configuration and Lamé parameters of every solid particle; held particles. A
+    hold region that holds none of its body's particles is refused (found in review,
+    session 14: a clamp that clamped nothing was accepted silently)."""
     solid = np.nonzero(state.kind == Kind.SOLID)[0]
     rest = lam = mu = None
     cp = 0.0
@@ -372,6 +374,11 @@ def _solids(scene, state, kernels, H, delta0):
         p = state.x[idx]
         inside = np.all((p >= np.asarray(body.hold_lower)) & (p <= np.asarray(body.hold_upper)),
                         axis=1)
+        if not inside.any():
+            raise SceneError(file, f"bodies[{b}].hold_lower",
+                             f"the hold region [{list(body.hold_lower)}, "
+                             f"{list(body.hold_upper)}] m holds none of the {len(idx)} "
+                             f"particles of body {body.name!r}")
         hold.append(idx[inside])
     if hold:
         held = np.concatenate(hold)

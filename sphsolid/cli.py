@@ -83,10 +83,13 @@ def cmd_validate(args) -> int:
     print(f"kernel set       {asm.kernels.name}; density model {scene.simulation.density_model}")
     print(f"particles        {st.n - st.n_boundary} moving, {st.n_boundary} wall "
           f"(Akinci volumes x {asm.wall_calibration:.4f} flat-wall calibration)")
-    for b in asm.bodies:
+    from collections import Counter
+
+    held = Counter(asm.state.body[asm.held].tolist() if asm.held is not None else ())
+    for k, b in enumerate(asm.bodies):
         print(f"  body {b.name!r:<14s} {b.kind:<6s} {b.material!r:<10s} {b.count:8d} particles, "
               f"{b.mass:.4g} kg each, rho0 {b.rest_density:g} kg/m^3, "
-              f"total {b.mass * b.count:.4g} kg")
+              f"total {b.mass * b.count:.4g} kg" + (f"; {held[k]} held" if held[k] else ""))
     if asm.c is not None:
         print(f"speed of sound   c = {asm.c:.4g} m/s ({asm.c_source}); "
               f"linear EOS k = c^2 = {asm.c ** 2:.4g} m^2/s^2")

@@ -505,6 +505,45 @@ def test_a_run_s_files_are_readable_by_others(write, tmp_path, capsys, restore_t
     assert FILE_MODE & stat.S_IROTH
 
 
+
+SOLID = """
+[[materials]]
+name = "rubber"
+kind = "solid"
+density = 1100.0
+youngs_modulus = 1.0e5
+
+[[bodies]]
+name = "rod"
+material = "rubber"
+shape = "box"
+lower = [0.0, 0.0, 0.0]
+upper = [0.08, 0.02, 0.02]
+hold_lower = {lo}
+hold_upper = {hi}
+
+[physics.elasticity]
+"""
+
+
+@pytest.mark.parametrize("lo, hi, key, fragment", [
+    ("[0.05, 0.0, 0.0]", "[0.0, 0.1, 0.1]", "bodies[0].hold_upper", "must exceed"),
+    ("[0.0, 0.0, 0.0]", "[0.005, 0.005, 0.005]", "bodies[0].hold_lower", "holds none"),
+    ("[0.5, 0.5, 0.5]", "[0.6, 0.6, 0.6]", "bodies[0].hold_lower", "holds none"),
+])
+def test_a_hold_region_that_holds_nothing_is_refused(write, capsys, lo, hi, key, fragment):
+    """A clamp must clamp something (found in review, session 14: an empty or inverted
+    hold region was accepted, and the solid fell freely); ``validate`` reports how many
+    particles a clamp holds."""
+    text = scene_text(materials=SOLID.format(lo=lo, hi=hi), bodies="", pressure="")
+    assert_scene_error(capsys, write(text), key, fragment)
+    text = scene_text(materials=SOLID.format(lo="[0.0, 0.0, 0.0]", hi="[0.04, 0.02, 0.02]"),
+                      bodies="", pressure="")
+    rc, out, err = run_cli(capsys, "validate", write(text))
+    assert rc == EXIT_OK, err
+    assert "4 particles" in out and "; 2 held" in out  # sites at x = 0.01 and 0.03 m
+
+
 def test_scene_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
     """A spacing that would need far more memory than the machine has: exit 3, one line."""
     from sphsolid.cli import main

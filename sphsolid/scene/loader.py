@@ -276,6 +276,9 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         if any(held) and not all(held):
             raise SceneError(file, f"bodies[{i}].hold_upper" if held[0] else
                              f"bodies[{i}].hold_lower", "give both hold_lower and hold_upper")
+        if all(held) and any(u <= lo for lo, u in zip(b.hold_lower, b.hold_upper)):
+            raise SceneError(file, f"bodies[{i}].hold_upper", "must exceed hold_lower in x, y "
+                                                               "and z")
         if any(held) and kinds[b.material] != "solid":
             raise SceneError(file, f"bodies[{i}].hold_lower", "only solid bodies can be held")
         if kinds[b.material] == "solid" and scene.physics.elasticity is None:
