@@ -188,6 +188,18 @@ def versions() -> dict:
             "platform": platform.platform()}
 
 
+def mesh_file_digests(scene) -> dict:
+    """``{body name: {"file": path, "sha256": hex}}`` for every mesh body of the scene."""
+    import hashlib
+
+    out = {}
+    for b in scene.bodies:
+        if b.shape == "mesh":
+            out[b.name] = {"file": str(b.file),
+                           "sha256": hashlib.sha256(Path(b.file).read_bytes()).hexdigest()}
+    return out
+
+
 class Run:
     """A simulation writing frames, ``run.json`` and ``checkpoint.npz`` into ``out``.
 
@@ -202,6 +214,9 @@ class Run:
         self.status = "running"
         self.failure = None
         self.fingerprint = checkpoint.fingerprint(sim.scene, sim.asm)  # the t = 0 state
+        # what each mesh body was sampled from, so that `sphsolid mesh` can tell an
+        # edited mesh file from the run's (review, session 14)
+        self.mesh_files = mesh_file_digests(sim.scene)
         self.first = 0          # first frame this run writes
         self.resumes: list[dict] = []
         self.wall_before = 0.0  # wall seconds of the runs before a resume
@@ -261,6 +276,7 @@ class Run:
             "time_step": {"min": st["min"] if sim.steps else None, "max": st["max"],
                           "mean": st["sum"] / steps, "limited_by": st["limits"]},
             "speed_of_sound": sim.asm.c,
+            "mesh_files": self.mesh_files,
             "frames": self.frames,
         }
 

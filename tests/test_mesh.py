@@ -561,6 +561,54 @@ def test_mesh_names_never_collide(tmp_path):
     assert len(keys) == len(names), names
 
 
+
+def test_a_mesh_file_edited_after_the_run_is_refused(tmp_path, capsys):
+    """``run.json`` records each mesh body's file and SHA-256; ``mesh`` skins a solid only
+    from that same file, and refuses an edited one (exit 3, naming it and the
+    ``--solids field`` way round). Before (found in review, session 14), a mesh scaled by 2
+    after the run was skinned onto the run's particles at twice the size."""
+    cube = tmp_path / "cube.obj"
+    v = [(x, y, z) for x in (0.02, 0.06) for y in (0.02, 0.06) for z in (0.0, 0.04)]
+    quads = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]
+    faces = [(a, b, c) for q in quads for (a, b, c) in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
+    cube.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in v)
+                    + "".join(f"f {a} {b} {c}\n" for a, b, c in faces), encoding="utf-8")
+    scene = tmp_path / "cube.toml"
+    scene.write_text(textwrap.dedent(f"""
+        [simulation]
+        end_time = 0.02
+        fps = 100
+        particle_spacing = 0.01
+        [container]
+        lower = [0.0, 0.0, 0.0]
+        upper = [0.1, 0.1, 0.1]
+        [[materials]]
+        name = "rubber"
+        kind = "solid"
+        density = 1100.0
+        youngs_modulus = 1.0e5
+        [[bodies]]
+        name = "cube"
+        material = "rubber"
+        shape = "mesh"
+        file = "{cube.as_posix()}"
+        [physics.elasticity]
+    """), encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["run", str(scene), "--out", str(out), "--quiet", "--threads", "1"]) == EXIT_OK
+    import hashlib
+
+    rec = json.loads((out / "run.json").read_text())["mesh_files"]["cube"]
+    assert rec["sha256"] == hashlib.sha256(cube.read_bytes()).hexdigest()
+    assert run_mesh(capsys, out, "--frames", "0")[0] == EXIT_OK
+    cube.write_text(cube.read_text().replace("0.06", "0.09"), encoding="utf-8")
+    rc, _, err = run_mesh(capsys, out, "--frames", "1")
+    assert rc == EXIT_SCENE and "cube.obj" in err and "--solids field" in err, err
+    assert len(err.strip().splitlines()) == 1
+    rc, _, err = run_mesh(capsys, out, "--frames", "1", "--solids", "field")
+    assert rc == EXIT_OK, err
+
+
 def test_mesh_a_folder_of_runs(tmp_path, capsys):
     """``sphsolid run scenes/duck_stream.toml`` writes to the scene's ``out/duck_stream``;
     ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/`` (before:

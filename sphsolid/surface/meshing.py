@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import json
 import re
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -213,10 +213,33 @@ def open_run(out) -> RunOutput:
     return _RUNS[key]
 
 
+def _check_mesh_file(run: RunOutput, body) -> None:
+    """The body's mesh file must be the one the run sampled (``run.json``'s
+    ``mesh_files``; runs made before session 14 have no record and are not checked).
+    Before (found in review, session 14), an edited file was skinned onto the run's
+    particles: a duck scaled by 2 after the run came out twice the size."""
+    import hashlib
+
+    try:
+        rec = json.loads((run.out / "run.json").read_text(encoding="utf-8"))
+        want = rec.get("mesh_files", {}).get(body.name, {}).get("sha256")
+    except (OSError, ValueError, AttributeError):
+        return
+    try:
+        have = hashlib.sha256(Path(body.file).read_bytes()).hexdigest() if want else None
+    except OSError:
+        return  # missing or unreadable: load_closed_mesh says so, with the same hint
+    if want and have != want:
+        raise InputError(f"solid {body.name!r}: {body.file} has changed since the run sampled "
+                         f"it (its SHA-256 differs from run.json's); restore it, or pass "
+                         f"--solids field to mesh the solid from its particles")
+
+
 def _skin(run: RunOutput, phase: Phase) -> tuple:
     """(Skin, rest ids) of a mesh-built solid, from frame 0 and the scene's mesh file."""
     from ..geometry.mesh import MeshError, load_closed_mesh
 
+    _check_mesh_file(run, phase.mesh)  # every frame: the cache below outlives a command
     key = (str(run.out.resolve()), phase.name)
     if key not in _SKINS:
         b = phase.mesh
