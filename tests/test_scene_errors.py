@@ -257,6 +257,25 @@ def test_set_bad_value(write, capsys):
     assert "simulation.fps=30" not in line
 
 
+
+@pytest.mark.parametrize("override, fragment", [
+    ("simulation.end_time.x=1", "simulation.end_time is the value 0.01, not a table"),
+    ('materials.name="x"', "materials is a list, not a table: it has no key 'name' "
+                           "(write materials[N].name)"),
+    ("materials[3].name=\"x\"", "index 3 is out of range (materials has 1 entries)"),
+    ("simulation[0]=1", "simulation is a table, not a list"),
+    ("simulation.end_time=1\n[x]", "is more than one TOML value"),
+])
+def test_set_through_a_value_says_what_is_there(write, capsys, override, fragment):
+    """A --set path through a value, a list read as a table (or the reverse), or a value
+    with a TOML table after it (a pasted newline: the rest was dropped silently). Before
+    (found in review, session 14): Python's words ("'float' object does not support item
+    assignment", "list indices must be integers or slices, not str"), or exit 0."""
+    path = write(scene_text())
+    assert_scene_error(capsys, path, f"--set {override}".replace("\n", "\\n"), fragment,
+                       argv=("--set", override))
+
+
 def test_set_without_equals(write, capsys):
     """On the command line the parser refuses it (exit 2, the usage-error code, before the
     scene is read); through the API, load_scene names the --set in a SceneError."""

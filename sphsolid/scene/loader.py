@@ -64,28 +64,40 @@ def parse_override(text: str):
     key, raw = text.split("=", 1)
     key = key.strip()
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        doc = tomllib.loads(f"v = {raw.strip()}")
     except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return _split_key(key), value
+        doc = {"v": raw.strip()}
+    if set(doc) != {"v"}:  # '1\n[x]' parsed as the value 1 and a table (review, session 14)
+        raise ValueError(f"the value {raw.strip()!r} is more than one TOML value")
+    return _split_key(key), doc["v"]
+
+
+def _kind(node) -> str:
+    return ("a table" if isinstance(node, dict) else "a list" if isinstance(node, list)
+            else f"the value {node!r}")
 
 
 def apply_override(data: dict, parts: list, value) -> None:
+    """Set ``data[parts...] = value``, making missing tables. A path through a value that
+    is not a table or a list is a ValueError that says what is there (before, review
+    session 14: Python's "'float' object does not support item assignment")."""
     node = data
-    for k, nxt in zip(parts[:-1], parts[1:]):
+    for depth, k in enumerate(parts):
+        here = _fmt_path(parts[:depth]) or "the scene"
         if isinstance(k, int):
-            if not isinstance(node, list) or k >= len(node):
-                raise ValueError(f"index {k} is out of range")
-            node = node[k]
-        else:
-            if k not in node:
-                node[k] = [] if isinstance(nxt, int) else {}
-            node = node[k]
-    last = parts[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise ValueError(f"index {last} is out of range")
-    node[last] = value
+            if not isinstance(node, list):
+                raise ValueError(f"{here} is {_kind(node)}, not a list: it has no [{k}]")
+            if k >= len(node):
+                raise ValueError(f"index {k} is out of range ({here} has {len(node)} entries)")
+        elif not isinstance(node, dict):
+            raise ValueError(f"{here} is {_kind(node)}, not a table: it has no key {k!r}"
+                             + (f" (write {here}[N].{k})" if isinstance(node, list) else ""))
+        if depth == len(parts) - 1:
+            node[k] = value
+            return
+        if not isinstance(k, int) and k not in node:
+            node[k] = [] if isinstance(parts[depth + 1], int) else {}
+        node = node[k]
 
 
 # --------------------------------------------------------------------------- conversion
