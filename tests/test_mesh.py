@@ -167,6 +167,36 @@ def test_sphere_is_closed_outward_and_the_right_size():
     assert np.mean(np.sum(fn * m.normals[m.faces[:, 0]], axis=1) > 0) > 0.99
 
 
+
+def test_touching_phases_meet_and_free_surfaces_stay():
+    """Two lattice blocks stacked (A below z = 0, B above), V = d^3: with the other block as
+    ``others`` (``field.touching_field``), A's top and B's bottom both lie on the plane
+    z = 0 between their outermost layers (within 0.05 d; alone, each stops 0.1-0.2 d short
+    of it and they leave a gap: found in review, session 14, as 0.26 d between the layers
+    of two_fluids). A's free faces do not move: its bottom face is the same with B there
+    or not."""
+    d = 0.01
+    H = 2.0 * d
+    g = (np.arange(-5, 5) + 0.5) * d
+    z = (np.arange(0, 6) + 0.5) * d
+    a = np.stack(np.meshgrid(g, g, -z, indexing="ij"), -1).reshape(-1, 3)
+    b = np.stack(np.meshgrid(g, g, z, indexing="ij"), -1).reshape(-1, 3)
+    va, vb = np.full(len(a), d ** 3), np.full(len(b), d ** 3)
+
+    def faces(m):
+        centre = np.all(np.abs(m.vertices[:, :2]) < 2 * d, axis=1)
+        zs = m.vertices[centre, 2]
+        return zs.min(), zs.max()
+
+    alone_a, alone_b = iso_surface(a, va, H, 0.25 * d), iso_surface(b, vb, H, 0.25 * d)
+    with_a = iso_surface(a, va, H, 0.25 * d, others=(b, vb))
+    with_b = iso_surface(b, vb, H, 0.25 * d, others=(a, va))
+    gap_alone = faces(alone_b)[0] - faces(alone_a)[1]
+    assert gap_alone > 0.15 * d
+    assert abs(faces(with_a)[1]) < 0.05 * d and abs(faces(with_b)[0]) < 0.05 * d
+    assert faces(with_a)[0] == pytest.approx(faces(alone_a)[0], abs=1e-12)
+
+
 def test_field_matches_the_kernel_sum_and_is_zero_on_the_grid_boundary():
     rng = np.random.default_rng(3)
     H = 0.02

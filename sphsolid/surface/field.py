@@ -121,17 +121,38 @@ def grid_for(points: np.ndarray, H: float, spacing: float) -> Grid:
     return Grid(lo, spacing, shape)
 
 
-def colour_field(points, volumes, H: float, spacing: float):
-    """The colour field of the particles on their own grid: ``(field[nx, ny, nz], Grid)``."""
+def colour_field(points, volumes, H: float, spacing: float, grid: Grid | None = None):
+    """The colour field of the particles on their own grid, or on ``grid`` (particles
+    farther than H from it add nothing and are left out): ``(field[nx, ny, nz], Grid)``."""
     points = np.ascontiguousarray(points, dtype=np.float64)
     volumes = np.ascontiguousarray(volumes, dtype=np.float64)
-    g = grid_for(points, H, spacing)
+    g = grid_for(points, H, spacing) if grid is None else grid
+    if grid is not None:
+        hi = g.lo + g.spacing * (np.asarray(g.shape) - 1)
+        near = np.all((points > g.lo - H) & (points < hi + H), axis=1)
+        points, volumes = points[near], volumes[near]
     order = np.argsort(points[:, 0], kind="stable")
     p = points[order]
     field = _splat(np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]),
-                   np.ascontiguousarray(p[:, 2]), volumes[order], g.lo, float(spacing),
+                   np.ascontiguousarray(p[:, 2]), volumes[order], g.lo, float(g.spacing),
                    g.shape[0], g.shape[1], g.shape[2], float(H))
     return field, g
+
+
+def touching_field(field, others, iso: float):
+    """The field whose ``iso`` surface meets the surfaces of touching phases.
+
+    Where a phase touches another (or a wall), both colour fields are about 1/2 on the
+    plane between their outermost particles, so each phase's ``c = iso`` surface (iso 0.6)
+    stops short of that plane and the two surfaces leave a gap between them (review,
+    session 14: 0.26 d between the layers of two_fluids, a reflective band in the
+    renders; water 0.1 d off the glass). ``f = c (1 + k c_o)`` with ``k = 2 (2 iso - 1)``
+    and ``c_o`` the colour field of everything else (clipped to 1) is ``c`` where nothing
+    else is near (a free surface keeps its iso surface) and ``iso`` on the midplane of a
+    full contact (c = c_o = 1/2), so touching surfaces meet there.
+    """
+    k = np.float32(2.0 * (2.0 * iso - 1.0))
+    return field * (np.float32(1.0) + k * np.minimum(others, np.float32(1.0)))
 
 
 @dataclass
@@ -160,15 +181,20 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return n / np.where(length > 0, length, 1.0)
 
 
-def iso_surface(points, volumes, H: float, spacing: float, iso: float = DEFAULT_ISO
-                ) -> SurfaceMesh:
-    """The closed ``c = iso`` surface of the particles (outward winding and normals)."""
+def iso_surface(points, volumes, H: float, spacing: float, iso: float = DEFAULT_ISO,
+                others=None) -> SurfaceMesh:
+    """The closed ``c = iso`` surface of the particles (outward winding and normals).
+    ``others``: ``(points, volumes)`` of every other particle (other phases, walls), so
+    that the surface meets theirs where they touch (:func:`touching_field`)."""
     from skimage.measure import marching_cubes
 
     points = np.asarray(points, dtype=np.float64)
     if len(points) == 0:
         return SurfaceMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
     field, g = colour_field(points, volumes, H, spacing)
+    if others is not None and len(others[0]):
+        field = touching_field(field, colour_field(others[0], others[1], H, spacing, g)[0],
+                               iso)
     if not field.max() > iso:
         return SurfaceMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
     # The field is high inside. With gradient_direction='ascent' scikit-image winds the

@@ -51,7 +51,7 @@ class Settings:
 
     def as_dict(self) -> dict:
         return {"iso": self.iso, "grid": self.grid, "solids": self.solids,
-                "kernel": "cubic", "version": 1}
+                "kernel": "cubic", "version": 2}  # 2: surfaces meet where phases touch
 
 
 @dataclass
@@ -191,6 +191,24 @@ class RunOutput:
         rho = np.where(np.isfinite(rho) & (rho > 0), rho, rho0)
         return self.mass[b] / rho
 
+    def walls(self):
+        """The wall particles (``OUT/walls.vtu``): positions (N, 3) [m] and Akinci volumes
+        [m^3]; none for a run without walls or without the file."""
+        if not hasattr(self, "_walls"):
+            import meshio
+
+            self._walls = (np.zeros((0, 3)), np.zeros(0))
+            path = self.out / "walls.vtu"
+            if path.is_file():
+                try:
+                    m = meshio.vtu.read(path)
+                    self._walls = (np.asarray(m.points, dtype=np.float64),
+                                   np.asarray(m.point_data["volume"], dtype=np.float64))
+                except Exception as exc:  # noqa: BLE001 - any reader failure: the file's
+                    raise InputError(f"{path}: not a readable wall file "
+                                     f"({type(exc).__name__}: {exc})") from None
+        return self._walls
+
     def mesh_dir(self) -> Path:
         return self.out / "meshes"
 
@@ -275,8 +293,13 @@ def phase_meshes(run: RunOutput, frame: dict, settings: Settings):
                                  f"frame 0; pass --solids field")
             out.append((ph, "skin", skin.mesh(current)))
         else:
+            rest = np.ones(len(frame["x"]), dtype=bool)
+            rest[rows] = False
+            wx, wv = run.walls()
+            others = (np.concatenate([frame["x"][rest], wx]),
+                      np.concatenate([run.volumes(frame, np.nonzero(rest)[0]), wv]))
             mesh = iso_surface(frame["x"][rows], run.volumes(frame, rows), run.H,
-                               settings.grid * run.d, settings.iso)
+                               settings.grid * run.d, settings.iso, others=others)
             if not mesh.empty:
                 out.append((ph, "field", mesh))
     return out
