@@ -154,6 +154,35 @@ def test_viscous_force_is_mu_times_the_laplacian_of_v(kernel_set, tol):
 
 
 
+
+def test_the_pair_viscosity_is_the_arithmetic_mean():
+    """Eq. (7)'s pair viscosity is (mu_i + mu_j) / 2: one particle of mu_i in a medium of
+    mu_o feels exactly the force it would feel with both at (mu_i + mu_o) / 2 (a geometric
+    or harmonic mean, which also conserve momentum, would not: at 1 : 9 they give 0.6x and
+    0.36x of it). The single-mu tests cannot tell the means apart (review, session 14)."""
+    ks = KERNEL_SETS["cubic"]
+    d = 0.01
+    H = 2.0 * d
+    n = 8
+    x = lattice(n, d)
+    volume = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
+    start, index = brute_force_neighbors(x, H, 0)
+    c = x - x.mean(axis=0)
+    v = np.stack([3.0 * (c ** 2).sum(axis=1), -c[:, 0] ** 2, c[:, 1] * c[:, 2]], axis=1)
+    i = int(np.argmin(np.linalg.norm(c, axis=1)))
+    mu_i, mu_o = 1.0e-3, 9.0e-3
+    mixed = np.full(len(x), mu_o)
+    mixed[i] = mu_i
+    mean = np.full(len(x), 0.5 * (mu_i + mu_o))
+    f_mixed, f_mean = np.zeros_like(x), np.zeros_like(x)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, v, volume, mixed, start, index,
+                    f_mixed)
+    viscosity_force(ks.laplacian, ks.gradient, H, 0, x, v, volume, mean, start, index, f_mean)
+    assert np.abs(f_mean[i]).max() > 0.0
+    np.testing.assert_allclose(f_mixed[i], f_mean[i], rtol=1e-12,
+                               atol=1e-12 * np.abs(f_mean[i]).max())
+
+
 @pytest.mark.parametrize("kernel_set", ["cubic", "mueller2003"])
 def test_a_wall_drags_like_resting_fluid_of_the_particle_s_own_viscosity(kernel_set):
     """No-slip walls in Eq. (7): a wall particle is at rest and takes the fluid particle's
