@@ -99,6 +99,16 @@ def test_internal_forces_conserve_momentum():
     x = X + rng.normal(scale=0.05 * D, size=X.shape)
     f, *_ = forces(rest, x)
     assert np.abs(f.sum(axis=0)).max() < 1e-12 * np.abs(f).sum()
+    # and angular momentum: the force is minus the gradient of an energy that a rotation
+    # leaves unchanged, so its torque about any point vanishes (review, session 14: held
+    # only implicitly, through the energy-gradient test)
+    for correct in (True, False):
+        r, _ = block(correct=correct)
+        f, *_ = forces(r, x)
+        arm = x - x.mean(axis=0) + np.array([0.3, -0.2, 0.1])
+        torque = np.cross(arm, f).sum(axis=0)
+        assert np.abs(torque).max() < 1e-12 * (np.linalg.norm(arm, axis=1)
+                                               * np.linalg.norm(f, axis=1)).sum()
 
 
 @pytest.mark.parametrize("correct", [True, False])
