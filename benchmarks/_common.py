@@ -214,6 +214,23 @@ def busy_warning(info: dict, cores: int | None = None) -> str:
     return ""
 
 
+def alternating_medians(a, b, repeats: int) -> tuple[float, float]:
+    """Median wall times [s] of the callables ``a`` and ``b`` called in alternation,
+    ``repeats`` times each, after one untimed call of each (compilation, caches): the
+    side-by-side measure of the design probes."""
+    a()
+    b()
+    ta, tb = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        a()
+        ta.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        b()
+        tb.append(time.perf_counter() - t)
+    return statistics.median(ta), statistics.median(tb)
+
+
 def median(xs):
     xs = [x for x in xs if x is not None and not (isinstance(x, float) and math.isnan(x))]
     return statistics.median(xs) if xs else None

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import time
 
 import numpy as np
@@ -183,6 +182,7 @@ def run_clusters(cl, kid, H, rc, threads=1):
 def main(argv=None) -> int:
     import numba
 
+    from _common import alternating_medians
     from restored_ab import restored
     from sphsolid.physics.density import NUMBER_DENSITY, _density_rows
 
@@ -231,17 +231,7 @@ def main(argv=None) -> int:
             cluster_density(kid, H, cl.X, cl.Y, cl.Z, cl.mass, cl.volume, cl.rest_density,
                             cl.is_wall, cl.moving, start, index, blocks, out)
 
-        shipped()
-        clustered()
-        ta, tb = [], []
-        for _ in range(args.repeats):
-            t = time.perf_counter()
-            shipped()
-            ta.append(time.perf_counter() - t)
-            t = time.perf_counter()
-            clustered()
-            tb.append(time.perf_counter() - t)
-        a, b = statistics.median(ta), statistics.median(tb)
+        a, b = alternating_medians(shipped, clustered, args.repeats)
         got = cl.scatter(out, n)
         diff = np.abs(got[nb:] - rho_s[nb:]).max() / rho_s[nb:].max()
         print(f"  {threads} thread(s): density shipped {a * 1e3:.3f} ms, cluster pairs "

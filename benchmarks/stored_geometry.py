@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
-import time
 
 import numpy as np
 from numba import njit, prange
@@ -161,6 +159,7 @@ def variants(model, kid, gkid, H, alpha, c, nb, x, v, mass, rest_density, volume
 def main(argv=None) -> int:
     import numba
 
+    from _common import alternating_medians
     from restored_ab import restored
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -184,17 +183,9 @@ def main(argv=None) -> int:
                                sim.blocks)
     for threads in (1, 2):
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        shipped()
-        stored()
-        ta, tb = [], []
-        for _ in range(args.repeats):
-            t = time.perf_counter()
-            rho_a, f_a = shipped()
-            ta.append(time.perf_counter() - t)
-            t = time.perf_counter()
-            rho_b, f_b = stored()
-            tb.append(time.perf_counter() - t)
-        a, b = statistics.median(ta), statistics.median(tb)
+        a, b = alternating_medians(shipped, stored, args.repeats)
+        rho_a, f_a = shipped()
+        rho_b, f_b = stored()
         print(f"  {threads} thread(s): density + pressure/AV shipped {a * 1e3:.3f} ms, stored "
               f"{b * 1e3:.3f} ms, shipped / stored {a / b:.3f}; density differs by "
               f"{np.abs(rho_a - rho_b)[nb:].max() / rho_a[nb:].max():.1e}, force by "
