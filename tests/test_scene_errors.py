@@ -346,6 +346,18 @@ def test_open_box_mesh(write, capsys):
     assert_scene_error(capsys, path, "bodies[0].file", "open.obj", "not closed")
 
 
+
+def test_mesh_with_a_vertex_at_1e300_is_refused_quietly(write, capsys):
+    """A closed cube with one corner moved to 1e300: one line naming the file, exit 3, and
+    none of numpy's overflow warnings on stderr (found in review, session 14: about ten
+    lines of RuntimeWarning, and the mesh accepted)."""
+    text = cube_obj(0.06, 0.0).splitlines()
+    text[7] = "v 1e300 1e300 1e300"
+    write("\n".join(text) + "\n", "far.obj")
+    path = write(scene_text(bodies=mesh_body("far.obj")))
+    assert_scene_error(capsys, path, "bodies[0].file", "far.obj", "not finite or farther")
+
+
 # --------------------------------------------------------------------------- geometry
 def test_overlapping_bodies(write, capsys):
     second = textwrap.dedent("""

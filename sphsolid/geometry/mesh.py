@@ -32,18 +32,28 @@ def load_closed_mesh(path, scale: float = 1.0, translate=(0.0, 0.0, 0.0)):
         raise MeshError(f"mesh file {path} is empty")
     import trimesh  # ~0.5 s to import: only where a mesh is used
 
-    try:
-        mesh = trimesh.load(str(path), force="mesh", process=True)
-    except Exception as exc:  # trimesh raises many types for unreadable files
-        raise MeshError(f"cannot read mesh {path}: {exc}") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        raise MeshError(f"mesh file {path} has no triangles")
-    if not mesh.is_watertight:
-        raise MeshError(f"mesh {path} is not closed (watertight): it has holes or open edges")
-    if mesh.volume < 0:
-        mesh.invert()
-    if abs(mesh.volume) <= 0:
-        raise MeshError(f"mesh {path} encloses no volume")
+    import warnings
+
+    # numpy's overflow warnings from a vertex at 1e300 m (review, session 14: ten lines of
+    # RuntimeWarning on stderr) are silenced here and the result checked instead
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        try:
+            mesh = trimesh.load(str(path), force="mesh", process=True)
+        except Exception as exc:  # trimesh raises many types for unreadable files
+            raise MeshError(f"cannot read mesh {path}: {exc}") from None
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise MeshError(f"mesh file {path} has no triangles")
+        if not np.isfinite(mesh.vertices).all() or np.abs(mesh.vertices).max() > 1e12:
+            raise MeshError(f"mesh {path} has a vertex that is not finite or farther than "
+                            f"1e12 units from the origin")
+        if not mesh.is_watertight:
+            raise MeshError(f"mesh {path} is not closed (watertight): it has holes or open "
+                            f"edges")
+        if mesh.volume < 0:
+            mesh.invert()
+        if not abs(mesh.volume) > 0:
+            raise MeshError(f"mesh {path} encloses no volume")
     v = np.asarray(mesh.vertices, dtype=np.float64) * scale + np.asarray(translate, dtype=np.float64)
     f = np.asarray(mesh.faces, dtype=np.int64)
     return v, f
