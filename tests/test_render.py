@@ -140,6 +140,9 @@ def test_render_without_povray_exits_with_the_tool_code(tmp_path, capsys, monkey
     assert len(lines) == 1 and "POV-Ray" in lines[0] and "apt-get install -y povray" in lines[0]
     assert "Traceback" not in err
     assert not (out / "render").exists()
+    # a usage error is one whatever is installed (it exited 7 here before: review, s. 14)
+    assert main(["render", str(out), "--width", "10"]) == 2
+    assert "--width" in capsys.readouterr().err
 
 
 def test_video_without_ffmpeg_exits_with_the_tool_code(tmp_path, capsys, monkeypatch):

@@ -138,15 +138,17 @@ def mesh_command(args) -> int:
 
 def render_command(args) -> int:
     def check(cli):
+        # a usage error first, whatever is installed (before, review session 14: without
+        # POV-Ray a bad --width exited 7)
+        if args.width < 16 or args.height < 16 or args.width > 16384 or args.height > 16384:
+            cli._err("--width and --height must lie in [16, 16384] pixels")
+            return cli.EXIT_USAGE
         if shutil.which(POVRAY) is None:
             cli._err(missing_tool_message(POVRAY, POVRAY_PACKAGE))
             return cli.EXIT_TOOL
         if args.video and shutil.which(FFMPEG) is None:
             cli._err(missing_tool_message(FFMPEG, FFMPEG_PACKAGE) + " (or drop --video)")
             return cli.EXIT_TOOL
-        if args.width < 16 or args.height < 16 or args.width > 16384 or args.height > 16384:
-            cli._err("--width and --height must lie in [16, 16384] pixels")
-            return cli.EXIT_USAGE
         return cli.EXIT_OK
 
     def render_one_run(cli, out):
