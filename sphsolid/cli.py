@@ -145,15 +145,24 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
 
 
 def _checkpoint_to_resume(out: Path):
-    """--resume: OUT's checkpoint; None where OUT holds no run yet (the run starts afresh)."""
+    """--resume: ``(checkpoint, fresh)``. The checkpoint of OUT's run, or None where OUT
+    holds no run yet, or a run stopped before its first checkpoint (``fresh``: at most
+    frame 0 written, which the new run writes again): it starts afresh. Before (found in
+    review, session 14), a run stopped during frame 0 (which, on a cold Numba cache,
+    includes the compilation) left a folder that --resume refused. A run with later frames
+    but no checkpoint is still refused: starting over would replace its frames."""
     from . import checkpoint
 
     if (out / checkpoint.NAME).exists():
-        return checkpoint.read(out / checkpoint.NAME)
+        return checkpoint.read(out / checkpoint.NAME), False
     if (out / "run.json").exists() or (out / "particles").exists():
+        frames = sorted((out / "particles").glob("frame_*.vtu")) \
+            if (out / "particles").is_dir() else []
+        if all(p.name == "frame_00000.vtu" for p in frames):
+            return None, True
         raise checkpoint.CheckpointError(f"{out} holds a run but no {checkpoint.NAME} to "
                                          f"resume from; pass --overwrite to start over")
-    return None
+    return None, False
 
 
 def cmd_run(args) -> int:
@@ -174,9 +183,9 @@ def cmd_run(args) -> int:
         if out.exists() and not out.is_dir():
             raise NotADirectoryError(f"--out {out} is a file, not a folder; choose another "
                                      f"--out")
-        resume = _checkpoint_to_resume(out) if args.resume else None
+        resume, fresh = _checkpoint_to_resume(out) if args.resume else (None, False)
         if resume is None:
-            _prepare_out(out, args.overwrite, args.scene)
+            _prepare_out(out, args.overwrite or fresh, args.scene)
         out.mkdir(parents=True, exist_ok=True)
     except CheckpointError as exc:
         _err(str(exc))
@@ -198,13 +207,24 @@ def cmd_run(args) -> int:
         if resume is not None:
             progress.message(f"resuming after frame {run.first - 1} "
                              f"(t = {sim.t:.6g} s, step {sim.steps})")
+            gone = [k for k in range(run.first) if run.writer is not None
+                    and not run.writer.frame_path(k).exists()]
+            if gone:  # a resumed run writes only later frames (review, session 14)
+                progress.message(f"note: frame{'s' * (len(gone) > 1)} "
+                                 f"{', '.join(map(str, gone[:10]))}"
+                                 f"{' ...' if len(gone) > 10 else ''} of {out} "
+                                 f"{'are' if len(gone) > 1 else 'is'} missing; a resumed "
+                                 f"run does not write {'them' if len(gone) > 1 else 'it'} "
+                                 f"again (--overwrite runs from the start)")
         run.execute()
     except CheckpointError as exc:
+        progress.close()
         _err(str(exc))
         return EXIT_RESUME
     except Unstable as exc:
         f = run.failure
         dump = f"; dump in {out / f['dump']}" if f["particle_ids"] else ""
+        progress.close()
         _err(f"{args.scene}: unstable at t = {f['time']:.6g} s, step {f['step']}: {exc} "
              f"[quantity: {f['quantity']}; particle ids {f['particle_ids'][:10]}"
              f"{' ...' if len(f['particle_ids']) > 10 else ''}]{dump}; "
@@ -212,9 +232,11 @@ def cmd_run(args) -> int:
         return EXIT_UNSTABLE
     except KeyboardInterrupt:
         kept = len(run.frames) if run is not None else 0
+        progress.close()
         _err(f"interrupted at t = {sim.t:.6g} s; {kept} finished frames kept in {out}")
         return EXIT_INTERRUPTED
     except OSError as exc:
+        progress.close()
         _err(f"cannot write output: {exc}")
         return EXIT_OUTPUT
     progress.message(run.summary())

@@ -286,12 +286,14 @@ class Run:
     def _frame(self, k: int) -> None:
         rec = self.sim.frame_health()
         rec["frame"] = k
-        self.frames.append(rec)
         if self.writer is not None:
             extra = {}
             for p in self.sim.passes:
                 extra.update(p.frame_fields(self.sim))
             self.writer.write(k, self.sim.t, self.sim.state, extra)
+        # listed once its file is there: a stop while the file was written counted it in
+        # run.json and the exit message (review, session 14)
+        self.frames.append(rec)
         self.save_record()
         checkpoint.write(self.out / checkpoint.NAME, self.sim, k, self.frames,
                          self.writer.times if self.writer is not None else [],
@@ -328,13 +330,15 @@ class Run:
             self.failure = {"time": sim.t, "step": sim.steps + 1, "quantity": exc.quantity,
                             "message": str(exc), "particle_ids": pids.tolist(),
                             "dump": dump.name}
-            if len(ids):
-                write_dump(dump, sim.state, ids, str(exc))
-            self.save_record()
+            with interrupt.deferred():
+                if len(ids):
+                    write_dump(dump, sim.state, ids, str(exc))
+                self.save_record()
             raise
         except KeyboardInterrupt:
             self.status = "interrupted"
-            self.save_record()
+            with interrupt.deferred():  # a second Ctrl-C left status "running" (review, s. 14)
+                self.save_record()
             raise
         self.status = "completed"
         self.save_record()

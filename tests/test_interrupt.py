@@ -37,6 +37,21 @@ def test_a_swallowed_stop_is_raised_again_at_the_next_check():
     interrupt.check()
 
 
+
+def test_a_stop_while_the_final_record_is_written_waits_for_it():
+    """``deferred``: inside, SIGINT and SIGTERM are latched, not raised (``run`` writes its
+    last record there: a second Ctrl-C left run.json at status "running", review session
+    14); the next ``check`` raises them."""
+    with interrupt.handled():
+        with interrupt.deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.3)  # the handler runs here and must not raise
+            done = True
+        assert done
+        with pytest.raises(KeyboardInterrupt):
+            interrupt.check()
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_stopped_during_start_up(tmp_path, sig):
     """A signal 0.8 s after ``sphsolid run`` starts (duck_stream's start-up, the duck mesh

@@ -53,3 +53,28 @@ def test_a_resumed_run_counts_its_rates_from_the_checkpoint(clock):
     line = out.getvalue().splitlines()[0]
     assert "50 steps/s" in line, line
     assert "ETA 00:06" in line, line  # 0.3 s left at 0.05 s per wall s
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_on_a_terminal_close_ends_the_open_line(clock):
+    """On a terminal the line is redrawn in place with no newline until the last frame;
+    ``close`` ends it so that an error written next starts a line of its own (before,
+    review session 14: 'ETA 00:09   sphsolid: error: ...' on one line)."""
+    out = Terminal()
+    p = prog.Progress(10, 1.0, stream=out)
+    p.start(0.0, 0)
+    clock.now += 1.0
+    p.update(1, 0.1, 1e-3, 100)
+    assert out.getvalue().startswith("\r") and not out.getvalue().endswith("\n")
+    p.close()
+    assert out.getvalue().endswith("\n")
+    p.close()  # nothing open: nothing written
+    assert out.getvalue().count("\n") == 1
+    clock.now += 1.0
+    p.update(10, 1.0, 1e-3, 1000, final=True)  # the last line ends itself
+    p.close()
+    assert out.getvalue().count("\n") == 2

@@ -328,3 +328,68 @@ def test_resume_and_overwrite_exclude_each_other(scene_path, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["run", str(scene_path), "--out", str(tmp_path), "--resume", "--overwrite"])
     assert exc.value.code == cli.EXIT_USAGE
+
+
+def test_a_run_stopped_in_frame_0_resumes_as_a_fresh_run(scene_path, reference, tmp_path,
+                                                         capsys, monkeypatch):
+    """A stop while frame 0 is written (on a cold Numba cache that includes compiling)
+    leaves particles/, scene.toml, maybe frame 0 and run.json, but no checkpoint; --resume
+    then runs from the start, as the README's exit-130 row says (before, found in review,
+    session 14: exit 6, "holds a run but no checkpoint.npz"). A run with later frames and
+    no checkpoint is still refused: starting over would replace them."""
+    from sphsolid import checkpoint
+
+    real = checkpoint.write
+
+    def stop(*a, **kw):
+        raise KeyboardInterrupt
+
+    out = tmp_path / "out"
+    monkeypatch.setattr(checkpoint, "write", stop)
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
+    assert rc == EXIT_INTERRUPTED, err
+    assert (out / "particles" / "frame_00000.vtu").is_file()
+    assert not (out / checkpoint.NAME).exists()
+    monkeypatch.setattr(checkpoint, "write", real)
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
+                      "--resume")
+    assert rc == EXIT_OK, err
+    assert_same_run(reference, out)
+    (out / checkpoint.NAME).unlink()
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
+                      "--resume")
+    assert rc == EXIT_RESUME and "no checkpoint.npz" in err, err
+
+
+def test_a_frame_is_counted_once_its_file_is_written(scene_path, tmp_path, capsys,
+                                                    monkeypatch):
+    """A stop while frame 3's file is written: run.json lists frames 0-2 and the message
+    says 3 frames were kept (before, found in review, session 14: frame 3 was counted)."""
+    from sphsolid.io.frames import FrameWriter
+
+    real = FrameWriter.write
+
+    def write(self, k, *a, **kw):
+        if k == 3:
+            raise KeyboardInterrupt
+        return real(self, k, *a, **kw)
+
+    monkeypatch.setattr(FrameWriter, "write", write)
+    out = tmp_path / "out"
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
+    assert rc == EXIT_INTERRUPTED and "3 finished frames kept" in err, err
+    rec = json.loads((out / "run.json").read_text())
+    assert rec["status"] == "interrupted" and [f["frame"] for f in rec["frames"]] == [0, 1, 2]
+
+
+def test_resuming_with_a_frame_deleted_says_so(scene_path, tmp_path, capsys):
+    """A resumed run writes only the frames after its checkpoint: one deleted before is
+    named in a note (before, review session 14: resumed silently)."""
+    out = tmp_path / "out"
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--threads", "1", "--set",
+                      "simulation.end_time=0.1")
+    assert rc == EXIT_OK, err
+    (out / "particles" / "frame_00001.vtu").unlink()
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--threads", "1", "--resume")
+    assert rc == EXIT_OK, err
+    assert "note: frame 1 of" in err and "is missing" in err, err

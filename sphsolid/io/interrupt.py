@@ -42,3 +42,22 @@ def check() -> None:
     """Raise ``KeyboardInterrupt`` if a stop signal came and was swallowed since."""
     if _caught:
         raise KeyboardInterrupt
+
+
+@contextmanager
+def deferred():
+    """Within: SIGINT and SIGTERM are latched, not raised, so that a final record is written
+    whole; a stop that came meanwhile is raised by :func:`check` later, like a swallowed
+    one (main thread only; elsewhere a no-op). Used while ``run`` writes its record after
+    a stop or a failure: a second Ctrl-C there left ``run.json`` at status "running"
+    (found in review, session 14)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {s: signal.signal(s, lambda signum, frame: _caught.append(signum))
+              for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)

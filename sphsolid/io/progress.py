@@ -32,6 +32,7 @@ class Progress:
         self.last_print = -1e9
         self.rate = None  # simulated s per wall s, smoothed
         self.last = (self.t0, 0.0, 0)
+        self.open_line = False  # a redrawn line not yet ended (terminal only)
 
     def start(self, t: float, steps: int) -> None:
         """Rates count from here: simulated time ``t`` and ``steps`` done now (a resumed
@@ -56,6 +57,7 @@ class Progress:
         if self.tty:
             self.stream.write("\r" + line.ljust(90) + ("\n" if final else ""))
             self.stream.flush()
+            self.open_line = not final
         elif final or now - self.last_print >= self.interval:
             self.stream.write(line + "\n")
             self.stream.flush()
@@ -65,5 +67,15 @@ class Progress:
         if not self.quiet:
             if self.tty:
                 self.stream.write("\r" + " " * 90 + "\r")
+                self.open_line = False
             self.stream.write(text + "\n")
             self.stream.flush()
+
+    def close(self) -> None:
+        """End a progress line left open on a terminal, so that what is written next (an
+        error) starts a line of its own (before, review session 14: it was glued to the
+        end of the progress line)."""
+        if self.open_line:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open_line = False
