@@ -121,11 +121,13 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
     review, session 14), only ``run.json`` and ``particles/`` were looked for: a run in a
     folder holding the user's own ``scene.toml`` replaced it silently, and ``--overwrite``
     kept the replaced run's meshes and pictures beside the new frames."""
-    if scene_path is not None and (out / "scene.toml").exists() and \
+    is_run = (out / "run.json").exists() or (out / "particles").exists()
+    # a run's own scene.toml may be run again in its folder (it is its resolved copy); a
+    # scene.toml of the user's in a folder that is not a run is never replaced
+    if not is_run and scene_path is not None and (out / "scene.toml").exists() and \
             (out / "scene.toml").resolve() == Path(scene_path).resolve():
         raise FileExistsError(f"--out {out} would overwrite the scene being run ({scene_path}) "
                               f"with its resolved copy; choose another --out")
-    is_run = (out / "run.json").exists() or (out / "particles").exists()
     clash = [name for name in _RUN_FILES if (out / name).exists()]
     if not clash:
         return

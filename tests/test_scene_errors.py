@@ -471,6 +471,10 @@ def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, res
                          "--overwrite", "--threads", "1")
     assert rc == EXIT_OK, err
     assert json.loads((out / "run.json").read_text())["status"] == "completed"
+    # a run's own resolved scene.toml may be run again in its folder
+    rc, _, err = run_cli(capsys, "run", own, "--out", out, "--quiet", "--overwrite",
+                         "--threads", "1")
+    assert rc == EXIT_OK, err
 
 
 def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, capsys,
