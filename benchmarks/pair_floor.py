@@ -6,11 +6,12 @@ of the duck scenes beside a twin that makes the same loads and no arithmetic.
 
 Every pass that walks the neighbour lists reads, for each pair, some fields of the
 neighbour j through its index: a gather. The twins here walk the same lists of the same
-state and add up the same fields of j that the real loop reads (its source, not what LLVM
-keeps of it): the superset filter x, y, z of every superset pair; density x, y, z, volume
-and mass; the fused pressure + artificial-viscosity pass x, y, z, the velocity, mass,
-density, volume and pressure. They are compiled with the same ``PAIR_FASTMATH`` flags, so
-LLVM vectorizes them the same way (SIMD gathers). A twin's time is what that pass would
+state, split between threads as the passes do (``row_blocks``), and add up the same
+fields of j that the real loop loads: the superset filter x, y, z of every superset pair;
+the number density x, y, z and volume (the standard density the mass too); the fused
+pressure + artificial-viscosity pass x, y, z, the velocity, mass, density, volume and
+pressure. They are compiled with their pass's flags (``PAIR_FASTMATH``, none for the
+filter), so LLVM vectorizes them the same way (SIMD gathers). A twin's time is what that pass would
 cost if all its arithmetic (the distance, the square root, the kernel, the forces) were
 free: a floor for this list design on this machine, not a target.
 
@@ -19,8 +20,9 @@ empty), then at each thread count ``--frames`` frames are advanced (the medians 
 time per pass, steps per frame and time per frame) and, with the positions held, each pair
 pass and its twin are called in
 alternation ``--repeats`` times (medians). The floor of a step is the frame's measured
-step with each pair pass replaced by its twin; the superset searches (a share of the
-neighbour pass, every few steps) and the other passes stay as measured. The floor per
+step with each pair pass's in-frame time scaled by twin / held pass; the superset
+searches (a share of the neighbour pass, every few steps) and the other passes stay as
+measured. The floor per
 frame is that times the frame's steps.
 
 Writes ``benchmarks/results/pair_floor.{md,json}``.
@@ -40,43 +42,68 @@ import _common as C  # noqa: E402
 import paper_table as PT  # noqa: E402
 
 from sphsolid.kernels import PAIR_FASTMATH  # noqa: E402
+from sphsolid.neighbors.cell_list import row_blocks  # noqa: E402
+from sphsolid.physics.density import NUMBER_DENSITY  # noqa: E402
 
 #: the targets of issue 6 on this 2-core machine, s per frame at 2 threads
 TARGET_S_PER_FRAME = {"duck_stream": 0.5, "duck_sink": 2.0}
 
 #: gathered values per pair in each twin (see the module doc)
-GATHERS = {"filter": 3, "density": 5, "fused": 10}
+GATHERS = {"filter": 3, "density": 4, "density_standard": 5, "fused": 10}
+
+
+# The twins split their rows between threads as the passes do (``row_blocks``: near-equal
+# pair counts per thread; a plain prange over rows gave one thread 59% of duck_stream's
+# pairs, found in review, session 14) and are compiled with their pass's flags (the
+# superset filter has no fastmath).
+
+
+@njit(cache=True, parallel=True)
+def twin_filter(x, sstart, sindex, blocks, out):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
+            s = 0.0
+            for k in range(sstart[q], sstart[q + 1]):
+                j = np.uint32(sindex[k])
+                s += x[j, 0] + x[j, 1] + x[j, 2]
+            out[q] = s
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def twin_filter(x, sstart, sindex, out):
-    for q in prange(sstart.shape[0] - 1):
-        s = 0.0
-        for k in range(sstart[q], sstart[q + 1]):
-            j = np.uint32(sindex[k])
-            s += x[j, 0] + x[j, 1] + x[j, 2]
-        out[q] = s
+def twin_density(x, volume, start, index, blocks, out):
+    """The number density's loads (Eq. (5) reads no neighbour mass: LLVM drops the
+    ``mass[j]`` load of ``physics.density``'s loop there, which the assembly shows)."""
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
+            s = 0.0
+            for k in range(start[q], start[q + 1]):
+                j = np.uint32(index[k])
+                s += x[j, 0] + x[j, 1] + x[j, 2] + volume[j]
+            out[q] = s
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def twin_density(x, volume, mass, start, index, out):
-    for q in prange(start.shape[0] - 1):
-        s = 0.0
-        for k in range(start[q], start[q + 1]):
-            j = np.uint32(index[k])
-            s += x[j, 0] + x[j, 1] + x[j, 2] + volume[j] + mass[j]
-        out[q] = s
+def twin_density_standard(x, volume, mass, start, index, blocks, out):
+    """The standard density's loads (Eq. (1): the neighbour's mass too)."""
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
+            s = 0.0
+            for k in range(start[q], start[q + 1]):
+                j = np.uint32(index[k])
+                s += x[j, 0] + x[j, 1] + x[j, 2] + volume[j] + mass[j]
+            out[q] = s
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def twin_fused(x, v, mass, density, volume, pressure, start, index, out):
-    for q in prange(start.shape[0] - 1):
-        s = 0.0
-        for k in range(start[q], start[q + 1]):
-            j = np.uint32(index[k])
-            s += (x[j, 0] + x[j, 1] + x[j, 2] + v[j, 0] + v[j, 1] + v[j, 2] + mass[j]
-                  + density[j] + volume[j] + pressure[j])
-        out[q] = s
+def twin_fused(x, v, mass, density, volume, pressure, start, index, blocks, out):
+    for blk in prange(blocks.shape[0] - 1):
+        for q in range(blocks[blk], blocks[blk + 1]):
+            s = 0.0
+            for k in range(start[q], start[q + 1]):
+                j = np.uint32(index[k])
+                s += (x[j, 0] + x[j, 1] + x[j, 2] + v[j, 0] + v[j, 1] + v[j, 2] + mass[j]
+                      + density[j] + volume[j] + pressure[j])
+            out[q] = s
 
 
 def _pass(sim, name):
@@ -118,14 +145,20 @@ def held_costs(sim, repeats: int) -> dict:
     sstart, sindex = cells._sstart, cells._sindex
     start, index = sim.start, sim.index
     out = np.empty(n - nb)
+    sblocks, blocks = row_blocks(sstart), row_blocks(start)
+    if dens.model == NUMBER_DENSITY:
+        density_twin = lambda: twin_density(s.x, s.volume, start, index, blocks, out)  # noqa: E731
+    else:
+        density_twin = lambda: twin_density_standard(  # noqa: E731
+            s.x, s.volume, s.mass, start, index, blocks, out)
     calls = {
         "neighbors": lambda: nbrs.run(sim),
-        "twin_filter": lambda: twin_filter(s.x, sstart, sindex, out),
+        "twin_filter": lambda: twin_filter(s.x, sstart, sindex, sblocks, out),
         "density": lambda: dens.run(sim),
-        "twin_density": lambda: twin_density(s.x, s.volume, s.mass, start, index, out),
+        "twin_density": density_twin,
         "pressure_and_artificial_viscosity": lambda: fused.run(sim),
         "twin_fused": lambda: twin_fused(s.x, s.v, s.mass, s.density, s.volume, s.pressure,
-                                         start, index, out),
+                                         start, index, blocks, out),
     }
     for f in calls.values():  # compile or load, warm the caches
         f()
@@ -136,7 +169,9 @@ def held_costs(sim, repeats: int) -> dict:
             f()
             times[k].append(1e3 * (time.perf_counter() - t0))
     return {"median_ms": {k: C.median(v) for k, v in times.items()}, "all_ms": times,
-            "pairs": int(start[-1]), "superset_pairs": int(sstart[-1]), "rows": n - nb}
+            "pairs": int(start[-1]), "superset_pairs": int(sstart[-1]), "rows": n - nb,
+            "density_gathers": GATHERS["density" if dens.model == NUMBER_DENSITY
+                                       else "density_standard"]}
 
 
 def measure(name: str, overrides, threads_list, repeats: int, warmup: str,
@@ -162,11 +197,21 @@ def measure(name: str, overrides, threads_list, repeats: int, warmup: str,
         search = max(ps["neighbors"] - m["neighbors"], 0.0)
         pair = {"neighbors": (m["neighbors"], m["twin_filter"], held["superset_pairs"],
                               GATHERS["filter"]),
-                "density": (m["density"], m["twin_density"], held["pairs"], GATHERS["density"]),
+                "density": (m["density"], m["twin_density"], held["pairs"],
+                            held["density_gathers"]),
                 "pressure_and_artificial_viscosity": (
                     m["pressure_and_artificial_viscosity"], m["twin_fused"], held["pairs"],
                     GATHERS["fused"])}
-        floor_step = step - sum(real - twin for real, twin, _, _ in pair.values())
+        # each pair pass's in-frame time replaced by its twin's share of it: in-frame x
+        # twin / held (the neighbour pass's list build only, its searches kept). Before
+        # (found in review, session 14) the held time less the twin's was taken off the
+        # in-frame step, which took off more than a pass's in-frame time where the held
+        # call ran slower than in the frame.
+        in_frame = {"neighbors": ps["neighbors"] - search, "density": ps["density"],
+                    "pressure_and_artificial_viscosity":
+                        ps["pressure_and_artificial_viscosity"]}
+        floor_step = step - sum(in_frame[p] * (1.0 - twin / real)
+                                for p, (real, twin, _, _) in pair.items())
         spf = frame["steps"]
         rows = {}
         for p, (real, twin, npairs, g) in pair.items():

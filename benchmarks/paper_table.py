@@ -11,7 +11,9 @@ advanced through a warm-up (Numba compilation, a flow under way; for the stream,
 until the emitter has emitted all its water), then ``--repeats`` consecutive windows of
 ``--frames`` frames each are timed. Each window gives seconds per frame at the scene's 30
 fps, steps per frame, microseconds per particle-step and seconds per pass (from
-``Simulation.timers``); the table reports the median window. The paper (hardware and frame
+``Simulation.timers``); the table reports the window with the median seconds per frame,
+every column and the passes from that one window (``--from-json FILE`` redoes the table of
+a committed run that way). The paper (hardware and frame
 rate unknown) reports 1.8 s per frame for the stream and 6.5 s for the glass-box scenes.
 
 Writes ``benchmarks/results/paper_table.{md,json}``.
@@ -119,14 +121,25 @@ def time_window(sim, k: int, frames: int) -> dict:
     }
 
 
+def median_window(windows: list, frames: int) -> tuple[dict, dict]:
+    """The columns and the per-pass seconds per frame of the window with the median seconds
+    per frame (the lower middle for an even count), all from that one window. Before
+    (found in review, session 14) each column took its own median over the windows, so a
+    row could mix windows: duck_sink's 12.32 ms per step (window 1, 199 steps per frame)
+    beside 221 steps per frame and 2.59 s (window 3; 12.32 x 221 = 2.72 s)."""
+    order = sorted(range(len(windows)), key=lambda i: windows[i]["s_per_frame"])
+    w = windows[order[(len(order) - 1) // 2]]
+    cols = {key: w[key] for key in ("s_per_frame", "steps_per_frame", "ms_per_step",
+                                    "us_per_particle_step")}
+    cols["window"] = windows.index(w)
+    return cols, {p: v / frames for p, v in w["s_per_pass"].items()}
+
+
 def summarize(name: str, sim, overrides, frames: int, w_frames: int, warm_wall: float,
               windows: list) -> dict:
     import numba
 
-    med = {key: C.median([w[key] for w in windows])
-           for key in ("s_per_frame", "steps_per_frame", "ms_per_step", "us_per_particle_step")}
-    pass_med = {p: C.median([w["s_per_pass"][p] / frames for w in windows])
-                for p in windows[0]["s_per_pass"]}
+    med, pass_med = median_window(windows, frames)
     paper = C.PAPER_S_PER_FRAME[name]
     path = C.SCENES / f"{name}.toml"
     return {
@@ -172,7 +185,8 @@ def measure_ab(name: str, overrides, ab: list, threads: int, frames: int, repeat
 def render(res: dict) -> str:
     L = ["# Paper timing table: seconds per frame on the duck scenes", ""]
     L += C.machine_md(res["machine"]) + [""]
-    L += [f"Median of {res['repeats']} windows of {res['frames']} frames each, after a warm-up; "
+    L += [f"The median of {res['repeats']} windows of {res['frames']} frames each (every column "
+          f"and the passes from that one window), after a warm-up; "
           f"{res['threads']} Numba threads; the scenes' own 30 fps. The paper's figures are on "
           f"unknown hardware at an unknown frame rate.", ""]
     rows = []
@@ -230,7 +244,11 @@ def main(argv=None) -> int:
                          "run (alternate windows), and report the ratio")
     ap.add_argument("--out", default=None, help="results folder (default benchmarks/results)")
     ap.add_argument("--name", default="paper_table", help="result file stem")
+    ap.add_argument("--from-json", default=None, metavar="FILE",
+                    help="no timing: redo the table of a results JSON from its windows")
     args = ap.parse_args(argv)
+    if args.from_json:
+        return retable(Path(args.from_json), args.out)
     if args.quick:
         args.set = args.set + ["simulation.particle_spacing=0.02"]
         args.frames, args.warmup = 1, "2"
@@ -263,6 +281,24 @@ def main(argv=None) -> int:
     out = C.write_results(args.name, res, md, args.out)
     print(md)
     print(f"\nwrote {out / args.name}.md and .json")
+    return 0
+
+
+def retable(path: Path, out=None) -> int:
+    """Rewrite a results file's medians from its windows (:func:`median_window`) and its
+    Markdown table; the windows, the machine record and everything else are kept."""
+    import json
+
+    res = json.loads(path.read_text(encoding="utf-8"))
+    for group in ("scenes", "ab_scenes"):
+        for r in res.get(group, {}).values():
+            r["median"], r["s_per_frame_per_pass_median"] = median_window(
+                r["windows"], r["frames_per_window"])
+            r["ratio_to_paper"] = r["median"]["s_per_frame"] / r["paper_s_per_frame"]
+    md = render(res)
+    where = C.write_results(path.stem, res, md, out or path.parent)
+    print(md)
+    print(f"\nrewrote {where / path.stem}.md and .json from their windows")
     return 0
 
 
