@@ -235,8 +235,9 @@ def render(res: dict) -> str:
           f"frame) and, at held positions, each pair pass and "
           f"its gather-only twin called in alternation, medians of {res['repeats']}. "
           f"Twin = the same neighbour lists, the same fields of j loaded, no arithmetic "
-          f"(`benchmarks/pair_floor.py`). Floor step = the frame's step with each pair "
-          f"pass replaced by its twin; superset searches and the other passes as measured. "
+          f"(`benchmarks/pair_floor.py`; the twins split rows between threads as the passes "
+          f"do). Floor step = the frame's step with each pair pass's in-frame time scaled by "
+          f"twin / held pass; superset searches and the other passes as measured. "
           f"Times in ms per step unless marked; ns figures are CPU time (wall × threads).", ""]
     for name, sc in res["scenes"].items():
         L += [f"## {name} ({sc['moving_particles']:,} moving + {sc['wall_particles']:,} wall "
