@@ -21,7 +21,6 @@ shipped speed (``benchmarks/README.md``).
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
@@ -183,17 +182,10 @@ def main(argv=None) -> int:
     import numba
 
     from _common import alternating_medians
-    from restored_ab import restored
+    from restored_ab import held_probe_state
     from sphsolid.physics.density import NUMBER_DENSITY, _density_rows
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("scene")
-    ap.add_argument("out", help="a run folder with a checkpoint of that scene")
-    ap.add_argument("--repeats", type=int, default=31)
-    args = ap.parse_args(argv)
-    sim = restored(args.scene, args.out)
-    for _ in range(3):
-        sim.step()
+    args, sim = held_probe_state(__doc__, argv, 31)
     nbr = next(p for p in sim.passes if p.name == "neighbors")
     nbr.run(sim)  # lists of the positions now held
     dens = next(p for p in sim.passes if p.name == "density")

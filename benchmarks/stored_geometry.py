@@ -14,7 +14,6 @@ pair loops could save). Session 13: 0.68x (slower) on duck_stream at t = 2.5 s; 
 """
 from __future__ import annotations
 
-import argparse
 import math
 
 import numpy as np
@@ -160,16 +159,9 @@ def main(argv=None) -> int:
     import numba
 
     from _common import alternating_medians
-    from restored_ab import restored
+    from restored_ab import held_probe_state
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("scene")
-    ap.add_argument("out", help="a run folder with a checkpoint of that scene")
-    ap.add_argument("--repeats", type=int, default=41)
-    args = ap.parse_args(argv)
-    sim = restored(args.scene, args.out)
-    for _ in range(3):  # lists and fields of a step in progress
-        sim.step()
+    args, sim = held_probe_state(__doc__, argv, 41)
     s = sim.state
     nb = s.n_boundary
     fused = next(p for p in sim.passes if p.name == "pressure_and_artificial_viscosity")

@@ -222,6 +222,7 @@ class RunOutput:
 # Per-process caches (a worker meshes many frames of one run).
 _RUNS: dict = {}
 _SKINS: dict = {}
+_DIGESTS: dict = {}  # (mesh file, size, mtime_ns) -> SHA-256
 
 
 def open_run(out) -> RunOutput:
@@ -243,11 +244,17 @@ def _check_mesh_file(run: RunOutput, body) -> None:
         want = rec.get("mesh_files", {}).get(body.name, {}).get("sha256")
     except (OSError, ValueError, AttributeError):
         return
+    if not want:
+        return
     try:
-        have = hashlib.sha256(Path(body.file).read_bytes()).hexdigest() if want else None
+        st = Path(body.file).stat()
+        key = (str(body.file), st.st_size, st.st_mtime_ns)
+        if key not in _DIGESTS:  # hashed once per file version, not once per frame
+            _DIGESTS[key] = hashlib.sha256(Path(body.file).read_bytes()).hexdigest()
+        have = _DIGESTS[key]
     except OSError:
         return  # missing or unreadable: load_closed_mesh says so, with the same hint
-    if want and have != want:
+    if have != want:
         raise InputError(f"solid {body.name!r}: {body.file} has changed since the run sampled "
                          f"it (its SHA-256 differs from run.json's); restore it, or pass "
                          f"--solids field to mesh the solid from its particles")
