@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -108,9 +109,12 @@ def cmd_validate(args) -> int:
     return EXIT_OK
 
 
-#: what a run writes in OUT (``meshes/`` and ``render/`` by ``mesh`` and ``render``)
+#: what a run writes in OUT
 _RUN_FILES = ("particles", "failure_dump.vtu", "run.json", "particles.pvd", "walls.vtu",
-              "scene.toml", "checkpoint.npz", "meshes", "render")
+              "scene.toml", "checkpoint.npz")
+#: what ``mesh`` and ``render`` write in a run's folder: replaced with the run, and only
+#: where OUT is a run (a folder of the user's may hold a meshes/ of its own, as scenes/ does)
+_DERIVED = ("meshes", "render")
 
 
 def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
@@ -128,7 +132,8 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
             (out / "scene.toml").resolve() == Path(scene_path).resolve():
         raise FileExistsError(f"--out {out} would overwrite the scene being run ({scene_path}) "
                               f"with its resolved copy; choose another --out")
-    clash = [name for name in _RUN_FILES if (out / name).exists()]
+    clash = [name for name in _RUN_FILES + (_DERIVED if is_run else ())
+             if (out / name).exists()]
     if not clash:
         return
     if not overwrite:
@@ -140,10 +145,27 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
                               f"--overwrite to replace them")
     for name in clash:
         p = out / name
-        if p.is_dir():
+        if name in _DERIVED:
+            _remove_derived(p)
+        elif p.is_dir():
             shutil.rmtree(p)
         else:
             p.unlink()
+
+
+#: the names ``mesh`` and ``render`` give their files (and their temporaries)
+_DERIVED_RE = re.compile(r"^\.?([\w-]+_\d{5}|frame_\d{5}|video)(\.\w{8})?"
+                         r"\.(ply|obj|inc|json|pov|png|mp4|part\.png|part\.pov-state)$")
+
+
+def _remove_derived(folder: Path) -> None:
+    """The files ``mesh``/``render`` wrote in ``folder``, and the folder if that empties it;
+    any other file there is the user's and stays."""
+    for f in folder.iterdir():
+        if f.is_file() and _DERIVED_RE.match(f.name):
+            f.unlink()
+    if not any(folder.iterdir()):
+        folder.rmdir()
 
 
 def _checkpoint_to_resume(out: Path):

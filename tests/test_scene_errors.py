@@ -455,7 +455,8 @@ def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, res
     being run is never overwritten, not even with --overwrite. Before (found in review,
     session 14), both files were replaced silently."""
     out = tmp_path / "mine"
-    out.mkdir()
+    (out / "meshes").mkdir(parents=True)  # the user's own meshes, as scenes/ holds
+    (out / "meshes" / "duck.obj").write_text("v 0 0 0\n")
     own = out / "scene.toml"
     own.write_text(scene_text() + "# my notes\n", encoding="utf-8")
     (out / "walls.vtu").write_text("mine")
@@ -471,6 +472,8 @@ def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, res
                          "--overwrite", "--threads", "1")
     assert rc == EXIT_OK, err
     assert json.loads((out / "run.json").read_text())["status"] == "completed"
+    # a folder that was not a run keeps its own meshes/ (only a run's are replaced)
+    assert (out / "meshes" / "duck.obj").read_text() == "v 0 0 0\n"
     # a run's own resolved scene.toml may be run again in its folder
     rc, _, err = run_cli(capsys, "run", own, "--out", out, "--quiet", "--overwrite",
                          "--threads", "1")
@@ -485,13 +488,18 @@ def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, c
     path = write(scene_text())
     out = tmp_path / "out"
     assert run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")[0] == EXIT_OK
-    for folder in ("meshes", "render"):
+    for folder, names in (("meshes", ("frame_00007.json", "water_00007.ply",
+                                       ".duck_00007.ab12cd34.inc")),
+                          ("render", ("frame_00007.png", "frame_00007.pov", "video.mp4"))):
         (out / folder).mkdir()
-        (out / folder / "frame_00007.json").write_text("{}")
+        for n in names:
+            (out / folder / n).write_text("x")
+    (out / "render" / "notes.txt").write_text("mine")  # not a name sphsolid writes: kept
     rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1",
                          "--overwrite")
     assert rc == EXIT_OK, err
-    assert not (out / "meshes").exists() and not (out / "render").exists()
+    assert not (out / "meshes").exists()
+    assert [p.name for p in (out / "render").iterdir()] == ["notes.txt"]
 
 
 def test_an_empty_output_dir_and_a_reused_emitter_name_are_refused(write, capsys):
