@@ -34,7 +34,11 @@ EXIT_TOOL = 7
 EXIT_INTERRUPTED = 130
 
 
+_ERRORS: list = []  # the error lines of the command in hand (cli.main)
+
+
 def _err(msg: str) -> None:
+    _ERRORS.append(msg)
     print(f"sphsolid: error: {msg}", file=sys.stderr)
 
 
@@ -410,6 +414,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """The command line; returns the exit code. A stop whose handler runs while
+    ``interrupt.handled`` restores the caller's handlers (after the command's own
+    handling) would leave this function as a KeyboardInterrupt, and Python would then end
+    the process by SIGINT (-2) instead of 130: it is taken here too (seen once in review,
+    session 14, under heavy load: the one line printed, then -2)."""
+    _ERRORS.clear()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        if not _ERRORS:  # the command's own line, if it wrote one, says it already
+            _err("interrupted")
+        return EXIT_INTERRUPTED
+
+
+def _main(argv) -> int:
     from .io import interrupt
 
     with interrupt.handled():  # first: a Ctrl-C from here on ends in one line

@@ -52,6 +52,27 @@ def test_a_stop_while_the_final_record_is_written_waits_for_it():
             interrupt.check()
 
 
+
+def test_a_stop_while_the_handlers_are_restored_still_exits_130(monkeypatch, capsys):
+    """A stop whose handler runs as ``handled`` restores the caller's handlers, after the
+    command has finished, would leave ``cli.main`` as a KeyboardInterrupt and Python would
+    end the process by SIGINT (-2) instead of 130 (seen under heavy load in review,
+    session 14). ``main`` takes it: exit 130 and one line."""
+    from contextlib import contextmanager
+
+    from sphsolid import cli
+
+    @contextmanager
+    def late_stop():
+        yield
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(interrupt, "handled", late_stop)
+    assert cli.main(["keys"]) == EXIT_INTERRUPTED
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == ["sphsolid: error: interrupted"]
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_stopped_during_start_up(tmp_path, sig):
     """A signal 0.8 s after ``sphsolid run`` starts (duck_stream's start-up, the duck mesh
