@@ -73,6 +73,32 @@ def test_a_stop_while_the_handlers_are_restored_still_exits_130(monkeypatch, cap
     assert err.strip().splitlines() == ["sphsolid: error: interrupted"]
 
 
+
+def test_a_stop_inside_a_callback_from_c_is_latched_quietly(capsys, monkeypatch):
+    """A stop whose handler runs inside a ctypes callback (as llvmlite's object-cache
+    callback while Numba compiles): Python cannot raise it there and reports it through
+    ``sys.unraisablehook`` ("Exception ignored ... Traceback"); within ``handled`` that
+    report is dropped, and ``check`` raises the latched stop (found in review, session 14:
+    the traceback broke the one-line rule of test_stopped_during_start_up under load)."""
+    import ctypes
+
+    @ctypes.CFUNCTYPE(None)
+    def callback():
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(1000):  # the handler runs between these bytecodes
+            time.sleep(0.0005)
+
+    # Python's own hook, as in a plain process (pytest puts in one of its own)
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    with interrupt.handled():
+        callback()
+        with pytest.raises(KeyboardInterrupt):
+            interrupt.check()
+    assert sys.unraisablehook is sys.__unraisablehook__  # the caller's again
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_stopped_during_start_up(tmp_path, sig):
     """A signal 0.8 s after ``sphsolid run`` starts (duck_stream's start-up, the duck mesh

@@ -11,6 +11,7 @@ scene is loaded, after every frame), raises the latched stop again.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 
@@ -30,12 +31,27 @@ def handled():
         return
     _caught.clear()
     before = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    hook = sys.unraisablehook
+    sys.unraisablehook = _unraisable
     try:
         yield
     finally:
         for s, h in before.items():
             signal.signal(s, h)
+        sys.unraisablehook = hook
         _caught.clear()
+
+
+def _unraisable(info) -> None:
+    """A stop that Python could not raise, because its handler ran inside a callback from
+    C (llvmlite's object-cache callback while Numba compiles or loads its cache), is
+    latched already and raised again at the next :func:`check`; Python's "Exception
+    ignored ... Traceback ... KeyboardInterrupt" on stderr is not shown for it (found in
+    review, session 14: test_stopped_during_start_up under load). Anything else goes to
+    Python's own hook."""
+    if isinstance(info.exc_value, KeyboardInterrupt) and _caught:
+        return
+    sys.__unraisablehook__(info)
 
 
 def check() -> None:
