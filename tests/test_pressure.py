@@ -35,6 +35,15 @@ def lattice(n: int, d: float) -> np.ndarray:
     return np.ascontiguousarray(np.stack([c.ravel() for c in g], axis=1))
 
 
+
+def rest_lattice(ks, n: int, d: float):
+    """An n^3 lattice at rest with H = 2d: (x, volumes 1/delta0, CSR start, index, H)."""
+    H = 2.0 * d
+    x = lattice(n, d)
+    volume = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
+    start, index = brute_force_neighbors(x, H, 0)
+    return x, volume, start, index, H
+
 def interior(x: np.ndarray, d: float, n: int, margin: int) -> np.ndarray:
     """Indices of the sites at least ``margin`` lattice spacings from every face."""
     k = np.rint(x / d - 0.5).astype(int)
@@ -127,12 +136,8 @@ def test_viscous_force_is_mu_times_the_laplacian_of_v(kernel_set, tol):
     field (uniform shear) has no viscous force. A lost factor 1/2 in the mean viscosity,
     a flipped sign or a Laplacian of the wrong kernel fails it."""
     ks = KERNEL_SETS[kernel_set]
-    d = 0.01
-    H = 2.0 * d
-    n = 12
-    x = lattice(n, d)
-    volume = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
-    start, index = brute_force_neighbors(x, H, 0)
+    d, n = 0.01, 12
+    x, volume, start, index, H = rest_lattice(ks, n, d)
     mu = 1.0e-3  # Pa s
     viscosity = np.full(len(x), mu)
     c = x - x.mean(axis=0)
@@ -161,12 +166,7 @@ def test_the_pair_viscosity_is_the_arithmetic_mean():
     or harmonic mean, which also conserve momentum, would not: at 1 : 9 they give 0.6x and
     0.36x of it). The single-mu tests cannot tell the means apart (review, session 14)."""
     ks = KERNEL_SETS["cubic"]
-    d = 0.01
-    H = 2.0 * d
-    n = 8
-    x = lattice(n, d)
-    volume = np.full(len(x), 1.0 / lattice_sum(ks.value, d, H))
-    start, index = brute_force_neighbors(x, H, 0)
+    x, volume, start, index, H = rest_lattice(ks, 8, 0.01)
     c = x - x.mean(axis=0)
     v = np.stack([3.0 * (c ** 2).sum(axis=1), -c[:, 0] ** 2, c[:, 1] * c[:, 2]], axis=1)
     i = int(np.argmin(np.linalg.norm(c, axis=1)))
