@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import shutil
 import sys
 from pathlib import Path
@@ -150,26 +149,13 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
     for name in clash:
         p = out / name
         if name in _DERIVED:
-            _remove_derived(p)
+            from .surface.commands import remove_mesh_and_render_files
+
+            remove_mesh_and_render_files(p)
         elif p.is_dir():
             shutil.rmtree(p)
         else:
             p.unlink()
-
-
-#: the names ``mesh`` and ``render`` give their files (and their temporaries)
-_DERIVED_RE = re.compile(r"^\.?([\w-]+_\d{5}|frame_\d{5}|video)(\.\w{8})?"
-                         r"\.(ply|obj|inc|json|pov|png|mp4|part\.png|part\.pov-state)$")
-
-
-def _remove_derived(folder: Path) -> None:
-    """The files ``mesh``/``render`` wrote in ``folder``, and the folder if that empties it;
-    any other file there is the user's and stays."""
-    for f in folder.iterdir():
-        if f.is_file() and _DERIVED_RE.match(f.name):
-            f.unlink()
-    if not any(folder.iterdir()):
-        folder.rmdir()
 
 
 def _checkpoint_to_resume(out: Path):

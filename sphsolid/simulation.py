@@ -190,14 +190,10 @@ def versions() -> dict:
 
 def mesh_file_digests(scene) -> dict:
     """``{body name: {"file": path, "sha256": hex}}`` for every mesh body of the scene."""
-    import hashlib
+    from .geometry.mesh import file_sha256
 
-    out = {}
-    for b in scene.bodies:
-        if b.shape == "mesh":
-            out[b.name] = {"file": str(b.file),
-                           "sha256": hashlib.sha256(Path(b.file).read_bytes()).hexdigest()}
-    return out
+    return {b.name: {"file": str(b.file), "sha256": file_sha256(b.file)}
+            for b in scene.bodies if b.shape == "mesh"}
 
 
 class Run:

@@ -19,6 +19,14 @@ class MeshError(Exception):
     """A mesh file that cannot be used as a closed body."""
 
 
+def file_sha256(path) -> str:
+    """SHA-256 of a file's bytes (hex): what run.json records of a body's mesh file and
+    what ``sphsolid mesh`` checks it against."""
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def load_closed_mesh(path, scale: float = 1.0, translate=(0.0, 0.0, 0.0)):
     """Vertices [m] and faces of a closed mesh, outward wound; raise MeshError otherwise."""
     path = Path(path)

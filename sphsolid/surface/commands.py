@@ -70,6 +70,25 @@ def remove_stale_temporaries(folder) -> int:
     return n
 
 
+#: every name ``mesh`` and ``render`` give their files, temporaries included (a superset
+#: of :data:`_STALE`)
+_MADE = re.compile(r"^\.?([\w-]+_\d{5}|frame_\d{5}|video)(\.\w{8})?"
+                   r"\.(ply|obj|inc|json|pov|png|mp4|part\.png|part\.pov-state)$")
+
+
+def remove_mesh_and_render_files(folder) -> None:
+    """The files ``mesh``/``render`` wrote in ``folder``, and the folder if that empties it;
+    any other file there is the user's and stays (``sphsolid run --overwrite`` of a run)."""
+    from pathlib import Path
+
+    folder = Path(folder)
+    for f in folder.iterdir():
+        if f.is_file() and _MADE.match(f.name):
+            f.unlink()
+    if not any(folder.iterdir()):
+        folder.rmdir()
+
+
 def run_folders(out) -> list:
     """The run folders ``sphsolid mesh OUT`` and ``render OUT`` work on: OUT itself when it
     holds a run (its ``scene.toml``), else every direct subfolder that holds one, in name

@@ -237,7 +237,7 @@ def _check_mesh_file(run: RunOutput, body) -> None:
     ``mesh_files``; runs made before session 14 have no record and are not checked).
     Before (found in review, session 14), an edited file was skinned onto the run's
     particles: a duck scaled by 2 after the run came out twice the size."""
-    import hashlib
+    from ..geometry.mesh import file_sha256
 
     try:
         rec = json.loads((run.out / "run.json").read_text(encoding="utf-8"))
@@ -250,7 +250,7 @@ def _check_mesh_file(run: RunOutput, body) -> None:
         st = Path(body.file).stat()
         key = (str(body.file), st.st_size, st.st_mtime_ns)
         if key not in _DIGESTS:  # hashed once per file version, not once per frame
-            _DIGESTS[key] = hashlib.sha256(Path(body.file).read_bytes()).hexdigest()
+            _DIGESTS[key] = file_sha256(body.file)
         have = _DIGESTS[key]
     except OSError:
         return  # missing or unreadable: load_closed_mesh says so, with the same hint
