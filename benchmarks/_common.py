@@ -112,11 +112,10 @@ def speed_probe(threads: int | None = None, repeats: int = 15) -> float:
     """Milliseconds of a fixed pair-pass-shaped workload (``PROBE_SIDE``), median of
     ``repeats`` calls at ``threads`` Numba threads (default: the current count).
 
-    The same code and data in every run of every revision, so it measures the machine:
-    on this shared 2-core VM the same duck_stream step took 2.40 ms in one run and 4.72
-    ms in the next (2026-12-14, git d024982), with no other process inside the VM. A
-    report that gives the probe beside its timings says which phase of the machine they
-    come from."""
+    The same code and data in every run of every revision, so it measures the machine: a
+    shared VM can run the same step at very different speeds from one run to the next with
+    no other process inside it. A report that gives the probe beside its timings says which
+    phase of the machine they come from."""
     import numba
 
     args = _probe_args()
@@ -212,23 +211,6 @@ def busy_warning(info: dict, cores: int | None = None) -> str:
                 f"{la_end[0]:.2f} at end, {info['cpu_count']} cores, this run's own threads "
                 f"included): timings are noisy.")
     return ""
-
-
-def alternating_medians(a, b, repeats: int) -> tuple[float, float]:
-    """Median wall times [s] of the callables ``a`` and ``b`` called in alternation,
-    ``repeats`` times each, after one untimed call of each (compilation, caches): the
-    side-by-side measure of the design probes."""
-    a()
-    b()
-    ta, tb = [], []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        a()
-        ta.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        b()
-        tb.append(time.perf_counter() - t)
-    return statistics.median(ta), statistics.median(tb)
 
 
 def median(xs):

@@ -70,29 +70,6 @@ def prepare(name: str, overrides, threads: int, warmup: str):
     return sim, w_frames, w_frames, time.perf_counter() - t0
 
 
-def add_held_state_args(ap, repeats: int) -> None:
-    """The options shared by the studies that time passes at the duck scenes' state after
-    :func:`prepare`'s warm-up (``pair_floor.py``, ``half_pairs.py``); see
-    :func:`held_state_settings`."""
-    ap.add_argument("--quick", action="store_true", help="d = 2 cm, 1 warm-up frame")
-    ap.add_argument("--scenes", nargs="+", default=list(SCENE_NAMES), choices=SCENE_NAMES)
-    ap.add_argument("--threads", nargs="+", type=int, default=[1, 2])
-    ap.add_argument("--repeats", type=int, default=None,
-                    help=f"calls per pass (default {repeats}; 5 with --quick)")
-    ap.add_argument("--warmup", default=None, help="frames, or auto (default)")
-    ap.add_argument("--out", default=None)
-    ap.add_argument("--name", default=None)
-
-
-def held_state_settings(args, repeats: int):
-    """(calls per pass, scene overrides, warm-up) of those options: ``--quick`` is d = 2 cm,
-    one warm-up frame and 5 calls."""
-    calls = args.repeats or (5 if args.quick else repeats)
-    overrides = ["simulation.particle_spacing=0.02"] if args.quick else []
-    warmup = args.warmup or ("1" if args.quick else "auto")
-    return calls, overrides, warmup
-
-
 def time_window(sim, k: int, frames: int) -> dict:
     """Time frames k+1 .. k+frames (the simulation is at frame k)."""
     fps = sim.scene.simulation.fps
@@ -123,10 +100,9 @@ def time_window(sim, k: int, frames: int) -> dict:
 
 def median_window(windows: list, frames: int) -> tuple[dict, dict]:
     """The columns and the per-pass seconds per frame of the window with the median seconds
-    per frame (the lower middle for an even count), all from that one window. Before
-    (found in review, session 14) each column took its own median over the windows, so a
-    row could mix windows: duck_sink's 12.32 ms per step (window 1, 199 steps per frame)
-    beside 221 steps per frame and 2.59 s (window 3; 12.32 x 221 = 2.72 s)."""
+    per frame (the lower middle for an even count), all from that one window, so that a
+    row's ms per step, steps per frame and s per frame agree with each other (a median per
+    column could take each from another window)."""
     order = sorted(range(len(windows)), key=lambda i: windows[i]["s_per_frame"])
     w = windows[order[(len(order) - 1) // 2]]
     cols = {key: w[key] for key in ("s_per_frame", "steps_per_frame", "ms_per_step",

@@ -39,22 +39,6 @@ def restored(scene_path: str, out: str):
     return sim
 
 
-def held_probe_state(doc: str, argv, repeats: int):
-    """The command line and the state of the design probes (``stored_geometry.py``,
-    ``cluster_pairs.py``): ``SCENE OUT [--repeats N]``, the run restored from OUT's
-    checkpoint and stepped 3 times (lists and fields of a step in progress). Returns
-    ``(args, sim)``."""
-    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
-    ap.add_argument("scene")
-    ap.add_argument("out", help="a run folder with a checkpoint of that scene")
-    ap.add_argument("--repeats", type=int, default=repeats)
-    args = ap.parse_args(argv)
-    sim = restored(args.scene, args.out)
-    for _ in range(3):
-        sim.step()
-    return args, sim
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("scene")
