@@ -40,12 +40,11 @@ Round-off realisations: a case with ``perturb_seed`` k > 0 starts from its latti
 its fluid particles stored in another order (sorted by cell, at random within a cell,
 seeded by k: every neighbour sum then runs in another order, nothing else changes) and
 every moving particle displaced by at most ``PERTURB_AMPLITUDE`` d (uniform, seeded by k);
-k = 0 (or none) is the lattice as built. One summation order is one sample: other orders
-moved the tank's error over 0.050-0.078 at one revision (seven neighbour skins), so
-``accuracy_cost.py`` runs each repeat from its own realisation and reports the median error
-and its range. The displacement alone moves much less (the tank: 0.073-0.077 over three
-realisations, against 0.046-0.086 with the reordering too; 2026-12-14): the damped tank
-forgets it, while the storage order changes the rounding of every step.
+k = 0 (or none) is the lattice as built. One summation order is one sample of a fragile
+case's error, so ``accuracy_cost.py`` runs each repeat from its own realisation and reports
+the median error and its range. The displacement alone moves the error much less than the
+reordering: the damped tank forgets it, while the storage order changes the rounding of
+every step.
 """
 from __future__ import annotations
 

@@ -27,11 +27,13 @@ built, each later one with its fluid particles stored in another order, so that 
 neighbour sum runs in another order, and displaced by at most 1e-9 d, seeded: see
 ``accuracy_cases.py``), and reports each case's median time and median error with the
 errors' range. One realisation of a sensitive case is a sample, not the answer: round-off
-alone moved the tank's error over 0.046-0.086 in three realisations (2026-12-14). Default:
-3 repeats, 1 with ``--quick``.
+alone moves the error of the fragile cases (the hydrostatic tank, the droplet with
+Müller's model) by tens of per cent. Default: 3 repeats, 1 with ``--quick``.
 
 Writes ``benchmarks/results/accuracy_cost.{md,json,png}`` (the plot needs matplotlib,
-the ``plot`` extra; without it the table and JSON are still written).
+the ``plot`` extra; without it the table and JSON are still written); a run of some knobs
+(``--knob``) or studies (``--only``) writes ``accuracy_cost_<their names>.*`` instead, so
+that it does not replace the full study.
 """
 from __future__ import annotations
 
@@ -273,9 +275,12 @@ def main(argv=None) -> int:
                          "Several files (runs of --only studies) are combined; a study in "
                          "several is taken from the last")
     ap.add_argument("--out", default=None)
-    ap.add_argument("--name", default=None, help="result file stem (default accuracy_cost)")
+    ap.add_argument("--name", default=None,
+                    help="result file stem (default accuracy_cost; accuracy_cost_KNOB... with "
+                         "--knob, accuracy_cost_STUDY... with --only; _quick with --quick)")
     args = ap.parse_args(argv)
-    name = args.name or ("accuracy_cost_quick" if args.quick else "accuracy_cost")
+    name = args.name or "_".join(["accuracy_cost"] + sorted(args.knob or args.only or [])
+                                 + (["quick"] if args.quick else []))
     if args.repeats is None:
         args.repeats = 1 if args.quick else 3
     if args.from_json:

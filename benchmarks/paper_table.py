@@ -2,6 +2,8 @@
 
     python benchmarks/paper_table.py                 # full: shipped scenes, 2 threads
     python benchmarks/paper_table.py --quick         # seconds-long smoke run (d = 2 cm)
+    python benchmarks/paper_table.py --variant cfl06 # and side by side at CFL 0.6
+    python benchmarks/paper_table.py --variant surface_tension  # the stream with sigma
     python benchmarks/paper_table.py --ab simulation.cell_order=false --name paper_table_ab
                                                      # and side by side with a setting
 
@@ -13,10 +15,21 @@ until the emitter has emitted all its water), then ``--repeats`` consecutive win
 fps, steps per frame, microseconds per particle-step and seconds per pass (from
 ``Simulation.timers``); the table reports the window with the median seconds per frame,
 every column and the passes from that one window (``--from-json FILE`` redoes the table of
-a committed run that way). The paper (hardware and frame
-rate unknown) reports 1.8 s per frame for the stream and 6.5 s for the glass-box scenes.
+a results file that way). The paper (hardware and frame rate unknown) reports 1.8 s per
+frame for the stream and 6.5 s for the glass-box scenes.
 
-Writes ``benchmarks/results/paper_table.{md,json}``.
+``--ab KEY=VALUE`` builds each scene twice, as given (A) and with that override too (B),
+warms both up alike and times them in alternate windows over the same simulated times;
+the B / A ratio per window pair measures the one change.
+
+``--variant NAME`` runs one of the table's fixed variants (:data:`VARIANTS`), each written
+under its own name: ``cfl06`` is the shipped table side by side with
+``simulation.time_step.cfl=0.6`` (``paper_table_cfl06``); ``surface_tension`` is
+duck_stream with water's surface tension and the paper's model, the like-for-like row of
+the paper's stream (``paper_table_surface_tension``).
+
+Writes ``benchmarks/results/paper_table.{md,json}`` (``paper_table_VARIANT`` with
+``--variant``, ``paper_table_quick`` with ``--quick``).
 """
 from __future__ import annotations
 
@@ -30,6 +43,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common as C  # noqa: E402
 
 SCENE_NAMES = ("duck_stream", "duck_sink")
+
+#: the fixed variants of the table: what each adds to the command line (result file
+#: ``paper_table_NAME``)
+VARIANTS = {
+    "cfl06": {"ab": ["simulation.time_step.cfl=0.6"]},
+    "surface_tension": {"scenes": ["duck_stream"],
+                        "set": ["materials[0].surface_tension=0.0728",
+                                'physics.surface_tension.model="paper_eq10"']},
+}
 
 
 def emission_end(sim) -> float:
@@ -218,18 +240,27 @@ def main(argv=None) -> int:
     ap.add_argument("--ab", action="append", default=[], metavar="KEY=VALUE",
                     help="also time each scene with this override too, side by side in this "
                          "run (alternate windows), and report the ratio")
+    ap.add_argument("--variant", choices=sorted(VARIANTS),
+                    help="one of the table's fixed variants, written as paper_table_VARIANT")
     ap.add_argument("--out", default=None, help="results folder (default benchmarks/results)")
-    ap.add_argument("--name", default="paper_table", help="result file stem")
+    ap.add_argument("--name", default=None,
+                    help="result file stem (default paper_table, paper_table_VARIANT, "
+                         "paper_table_quick)")
     ap.add_argument("--from-json", default=None, metavar="FILE",
                     help="no timing: redo the table of a results JSON from its windows")
     args = ap.parse_args(argv)
     if args.from_json:
         return retable(Path(args.from_json), args.out)
+    if args.variant:
+        v = VARIANTS[args.variant]
+        args.scenes = v.get("scenes", args.scenes)
+        args.set = args.set + v.get("set", [])
+        args.ab = args.ab + v.get("ab", [])
     if args.quick:
         args.set = args.set + ["simulation.particle_spacing=0.02"]
         args.frames, args.warmup = 1, "2"
-        if args.name == "paper_table":
-            args.name = "paper_table_quick"
+    args.name = args.name or ("paper_table_quick" if args.quick else
+                              f"paper_table_{args.variant}" if args.variant else "paper_table")
     info = C.machine_info(args.threads)
     scenes, ab_scenes = {}, {}
     for name in args.scenes:

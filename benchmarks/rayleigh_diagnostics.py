@@ -1,5 +1,6 @@
-"""Why the paper model's drop did not oscillate at Rayleigh's period (issue 4), and the check
-that it now follows the shape.
+"""Does the surface-tension force of a drop follow its shape? The l = 2 check on a relaxed
+sphere, which ``tests/test_validation_surface_tension.py`` also makes (it imports
+``surface_q`` and ``l2_displacements`` from here).
 
     PYTHONPATH=. NUMBA_NUM_THREADS=1 python benchmarks/rayleigh_diagnostics.py [--Rd 10]
 
@@ -10,29 +11,16 @@ that it now follows the shape.
    surface-tension passes, Q = sum_i F_i . (-x, -y, 2z), as a multiple of Rayleigh's
    stiffness K = 2 sigma 4 pi R^2 (4/5) (Q = -K eps for a sphere of area
    4 pi R^2 (1 + 2/5 eps^2)). A force that depends on the shape only gives Q = -K eps for
-   the radial part and 0 for the tangential part, which leaves the sphere a sphere.
+   the full and the radial displacement and 0 for the tangential part, which leaves the
+   sphere a sphere.
 
-Measured with the shipped model (area-normalised force along the averaged normals,
-``surface_tension_paper``'s step 4), R/d = 10, eps = +0.02 / -0.02 / +0.05 / -0.05:
-full -0.89 / -0.91 / -0.88 / -0.93 K eps, radial -0.88 / -0.91 / -0.87 / -0.90, tangential
-+0.00 / -0.02 / +0.00 / -0.04 (``tests/test_validation_surface_tension.py`` asserts it);
-R/d = 6: full -0.81 / -0.83 / -0.80 / -0.85, radial -0.77 / -0.79 / -0.76 / -0.78,
-tangential -0.02 / -0.06 / -0.02 / -0.08.
-
-Measured before that (the paper's force as printed), R/d = 10 (eps = +-0.05): full
--0.49/-0.68 K eps, radial +0.75/+0.23 K eps
-(the wrong sign), tangential -0.75/-1.33 K eps. The force follows the packing of the
-outer layer (its particles per unit area), not the shape: moving a particle outward
-spreads the layer and weakens the inward pull, while bunching it along the surface
-strengthens it. During the oscillation that packing lags the shape, so the force has a
-part in phase with the mode velocity and feeds it.
-
-``--uncapped-volume`` (colour volumes m/rho instead of min(m/rho, m/rho0)) with the force
-as printed, eps = +-0.05:
-R/d = 10 full -0.40/-0.50, radial -0.58/-0.65, tangential +0.19/+0.16; R/d = 6 full
--2.52/-2.00, radial -2.33/-1.78, tangential +0.36/+0.03: the cap
-on the outer particles' volumes is most of the packing dependence (each outer particle
-keeps the rest volume however spread or bunched its layer is).
+A force that follows the packing of the outer layer (its particles per unit area) instead
+of the shape weakens where a displacement spreads the layer and strengthens where it
+bunches it; during an oscillation the packing lags the shape, so such a force has a part
+in phase with the mode's velocity and feeds the mode. The tangential part measures that
+dependence. ``--uncapped-volume`` computes the colour volumes as m/rho instead of
+min(m/rho, m/rho0), to show what the cap at the rest volume does to it. ``--model``
+picks the surface-tension model. Prints only.
 """
 from __future__ import annotations
 

@@ -54,14 +54,14 @@ def test_dask_cluster_and_process_pool_agree():
 
 def test_runs_of_different_studies_combine_into_one_table(tmp_path):
     """``accuracy_cost.py --from-json a.json b.json``: runs of disjoint ``--only`` studies
-    (the committed first sitting of the full study, a single run, split in two) make one
+    (the committed full study, a single run, split in two) make one
     table with every case, each study's
     Pareto front and ratios as in the whole run, and each part's machine line; a study in
     two files is taken from the later one (a rerun of one study replaces it)."""
     import json
 
     (AC,) = bench_modules("accuracy_cost")
-    whole = json.loads((BENCH / "results" / "accuracy_cost_part1.json").read_text())
+    whole = json.loads((BENCH / "results" / "accuracy_cost.json").read_text())
     studies = sorted({r["study"] for r in whole["results"]})
     assert len(studies) >= 2
     a, b = dict(whole), dict(whole)
