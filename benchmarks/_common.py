@@ -193,9 +193,10 @@ def busy_warning(info: dict, cores: int | None = None) -> str:
     """A line for the report when something else ran beside the benchmark.
 
     With ``other_cores`` (``finish_machine``): busy when other processes used 0.25 cores or
-    more on average over the run. Older records have only the load average; there the old
-    rule stays (the 1-minute figure at the start or the end reaching 1), which over-reports
-    because the end figure counts the run's own threads, and the line says so. Children
+    more on average over the run. A record without ``other_cores`` has only the load
+    average; for it the rule is the 1-minute figure at the start or the end reaching 1,
+    which over-reports because the end figure counts the run's own threads, and the line
+    says so. Children
     that are not waited for count as other processes: that errs towards "busy"."""
     la = info.get("loadavg_start") or [0.0]
     la_end = info.get("loadavg_end") or [0.0]
@@ -325,3 +326,55 @@ def current_rss_bytes() -> int | None:
     except OSError:
         pass
     return None
+
+
+# ------------------------------------------------------------------------- side by side
+def restored(scene_path: str, out: str):
+    """The simulation of ``scene_path`` restored from ``OUT``'s checkpoint (a run's last
+    frame), with no frame start inside the next simulated second, so that timed steps are
+    plain steps. ``sphsolid`` is imported here, at the call: in ``ab.py revision``'s timed
+    process that is the revision's package, first on ``PYTHONPATH``."""
+    from sphsolid import checkpoint
+    from sphsolid.assemble import assemble
+    from sphsolid.scene import load_scene
+    from sphsolid.simulation import Simulation, frame_times
+
+    scene = load_scene(scene_path)
+    asm = assemble(scene, scene_path)
+    sim = Simulation(scene, asm)
+    ck = checkpoint.read(f"{out}/{checkpoint.NAME}")
+    # the frame schedule through the checkpoint's frame (the run may have had a shorter
+    # end_time: the fingerprint leaves it out)
+    t = float.fromhex(ck["meta"]["t_hex"])
+    times = frame_times(max(scene.simulation.end_time, t + 1.0), scene.simulation.fps)
+    checkpoint.restore(sim, ck, checkpoint.fingerprint(scene, asm), times, out)
+    sim.t_next_frame = sim.t + 1.0
+    return sim
+
+
+def timed(fn) -> tuple[float, float]:
+    """(wall, CPU) seconds of one call of ``fn``: ``perf_counter`` and this process's
+    ``process_time``, which the hypervisor's steal time on a shared machine disturbs less."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w0, time.process_time() - c0
+
+
+def alternate(sides: dict, repeats: int) -> dict:
+    """Each callable of ``sides`` called ``repeats`` times, in turn, the order reversed
+    every other round (A B, B A, ...), so that a change of the machine's load falls on
+    every side alike: ``{name: [(wall s, CPU s), ...]}``."""
+    names = list(sides)
+    out = {k: [] for k in names}
+    for r in range(repeats):
+        for k in (names if r % 2 == 0 else names[::-1]):
+            out[k].append(timed(sides[k]))
+    return out
+
+
+def steps(sim, n: int):
+    """A callable that advances ``sim`` by ``n`` steps."""
+    def run():
+        for _ in range(n):
+            sim.step()
+    return run

@@ -37,7 +37,7 @@ def test_busy_warning_uses_other_processes_not_the_load_average(C):
     assert C.busy_warning(dict(base, other_cores=0.05)) == ""
     msg = C.busy_warning(dict(base, other_cores=0.8))
     assert "busy" in msg and "used 0.80 of 2 cores" in msg
-    # older records (no other_cores): the load average, as before
+    # a record without other_cores: the load-average rule
     assert "busy" in C.busy_warning(base)
     assert C.busy_warning(dict(base, loadavg_end=[0.5, 0.5, 0.5])) == ""
 
