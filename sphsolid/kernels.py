@@ -52,9 +52,8 @@ BROOKSHAW = 10
 #: independent of the thread count (``tests/test_determinism.py``); they may differ in
 #: the last bits between CPUs of different vector widths.
 #:
-#: Measured on duck_stream restored at t = 2.5 s (1 thread, CPU time, against strict
-#: sums): density pass 1.92 -> 1.23 ms, pressure + artificial viscosity 4.17 -> 3.28 ms,
-#: a whole step 12.4-12.7 -> 10.1-10.3 ms (``benchmarks/README.md``).
+#: The lane sums make the density and force passes and a whole step faster than strict
+#: sums; the measured times are in ``docs/performance.md``.
 #:
 #: Stability checked on the hard case that round-off moves most,
 #: the 1:1000 long two-fluid case of ``tests/test_hard_cases.py`` (density-weighted interface,
@@ -74,9 +73,8 @@ PAIR_FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
 # ``np.uint32(index[k])``. Numba indexes an array with a signed integer through Python's
 # negative-index wraparound (a compare and a select per array and pair, in the vector
 # loop); an unsigned index has none. The lists hold int32 indices >= 0, so the values
-# are unchanged (bit for bit). Measured on duck_stream restored at t = 2.5 s (1 thread,
-# the same process): density pass 0.895 -> 0.802 ms, fused pressure + viscosity 1.84 ->
-# 1.79 ms, the superset filter 1.00 -> 0.93.
+# are unchanged (bit for bit). The density pass, the fused pressure + viscosity pass and
+# the superset filter are faster for it (``docs/performance.md``).
 
 _PI = math.pi
 _R_EPS = 1e-9  # relative to H: below this the gradient direction is undefined -> 0

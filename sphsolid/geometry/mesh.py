@@ -42,8 +42,8 @@ def load_closed_mesh(path, scale: float = 1.0, translate=(0.0, 0.0, 0.0)):
 
     import warnings
 
-    # numpy's overflow warnings from a vertex at 1e300 m (review, session 14: ten lines of
-    # RuntimeWarning on stderr) are silenced here and the result checked instead
+    # numpy's overflow warnings from a vertex at 1e300 m (about ten lines of RuntimeWarning
+    # on stderr) are silenced here and the result checked instead
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
         try:

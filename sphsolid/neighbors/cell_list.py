@@ -4,14 +4,14 @@ The grid covers a fixed box (the container plus its wall layers) with cubic cell
 > R / reach (R: the search radius, H or H + skin), so every neighbour of a particle lies
 within ``reach`` cells of its own in each axis. ``reach = 2`` (the default) scans a 5^3
 stencil of half-width cells: (2.5 R)^3 of candidates instead of the 27 full cells' (3 R)^3,
-measured 15% cheaper on duck_sink's 22,884 particles (``benchmarks/README.md``). Each build:
+which makes a search cheaper on the duck scenes (``docs/performance.md``). Each build:
 
 1. cell index of every particle (parallel);
 2. counting sort into ``cell_start`` and a sorted particle order (serial, stable, O(N));
 3. one parallel pass over the stencil, queries in cell order, writes each query's
    neighbours, in stencil order, into a fixed-width row (widened and redone in the rare
    step that overflows it); queries in cell order share their stencil cells in cache
-   (4-10% faster than in index order on the duck scenes, the same lists);
+   (faster than in index order, the same lists);
 4. the rows are compacted into CSR (a serial prefix sum, a parallel copy).
 
 With a skin ``delta > 0`` (Verlet 1967's neighbour list, as in molecular dynamics) steps
@@ -36,8 +36,8 @@ search only, so the lists are identical for any thread count (every query writes
 own slice; the transpose is serial) and for a run resumed from a checkpoint, because the
 simulation invalidates the superset at the start of every frame and a resumed run starts at
 a frame. They are not sorted by index:
-sorting them cost as much as the scan itself (41 of 84 ms per search on duck_sink, an
-insertion sort of rows made of 27 to 125 sorted runs). The sums over neighbours therefore
+sorting them costs about as much as the scan itself (an insertion sort of rows made of 27
+to 125 sorted runs). The sums over neighbours therefore
 depend on ``delta`` (and on when the superset was made) at round-off level only.
 
 Points outside the grid are put in the nearest edge cell: they are still found exactly by
@@ -218,9 +218,8 @@ def _filtered_lists(x, first, H2, sstart, sindex, sblocks, counts, rows, start, 
     """The lists of a build without fast particles, in one call from Python: the superset
     filtered (``_filter``), the CSR offsets, its :func:`row_blocks` (``blocks``, sized by
     the caller) and the compaction. ``index`` must hold the superset's size. Returns the
-    pair count. With ``_patched_lists``, measured against the separate calls from Python
-    (one process, builds alternating at the same positions): duck_stream restored at
-    t = 2.5 s 1.567 -> 1.403 ms per build, duck_sink at t = 0.3 s 5.14 -> 4.96 ms."""
+    pair count. With ``_patched_lists``, one call per build saves the overhead of the
+    separate calls from Python (``docs/performance.md``)."""
     _filter(x, first, H2, sstart, sindex, sblocks, counts, rows)
     m = counts.shape[0]
     start[0] = 0
@@ -246,8 +245,8 @@ def _fast_particles(x, x0, half2, fast, flist):
     """Particles (queries or not) that moved more than ``sqrt(half2)`` since ``x0``:
     ``fast[i] = 1`` and listed in ``flist`` in index order. Returns their count, or -1 at a
     non-finite position (the caller then searches afresh and the health check reports it).
-    Serial: a parallel version (flags and counts per block, then the list) took 48-55
-    against 32-38 us on duck_stream's 16,175 particles."""
+    Serial: a parallel version (flags and counts per block, then the list) is slower for
+    the scenes' particle counts."""
     nf = 0
     for i in range(x.shape[0]):
         ex = x[i, 0] - x0[i, 0]
@@ -294,11 +293,9 @@ def _fresh_rows(x, flist, nf, H2, lo, inv_cell, dims, reach, cell_start, order, 
     fast ones from their own chains (``_bin_fast``, cells at the current positions), both
     in stencil order. Row t goes to rows[t*cap:], in that order.
 
-    The fast ones were once found by testing every pair of fast particles, O(nf^2), and the
-    slow scan branched on each candidate: a patch of over 2,000 fast particles on duck_sink
-    then took 22.9 ms against 9.6 ms now (in one process at the same positions; at most 300
-    fast particles, the shipped threshold's usual case, 4.11 against 4.10 ms;
-    ``benchmarks/README.md``, session 11)."""
+    The chains keep a patch O(nf) where testing every pair of fast particles would be
+    O(nf^2), and the slow scan is branch-free; both matter for a splash of thousands of fast
+    particles (``docs/performance.md``)."""
     for t in prange(nf):
         f = flist[t]
         cx, cy, cz = _cell_of(x[f], lo, inv_cell, dims)

@@ -67,7 +67,7 @@ def parse_override(text: str):
         doc = tomllib.loads(f"v = {raw.strip()}")
     except tomllib.TOMLDecodeError:
         doc = {"v": raw.strip()}
-    if set(doc) != {"v"}:  # '1\n[x]' parsed as the value 1 and a table (review, session 14)
+    if set(doc) != {"v"}:  # '1\n[x]' (a pasted newline) parses as the value 1 and a table
         raise ValueError(f"the value {raw.strip()!r} is more than one TOML value")
     return _split_key(key), doc["v"]
 
@@ -79,8 +79,8 @@ def _kind(node) -> str:
 
 def apply_override(data: dict, parts: list, value) -> None:
     """Set ``data[parts...] = value``, making missing tables. A path through a value that
-    is not a table or a list is a ValueError that says what is there (before, review
-    session 14: Python's "'float' object does not support item assignment")."""
+    is not a table or a list is a ValueError that says what is there, not Python's
+    "'float' object does not support item assignment"."""
     node = data
     for depth, k in enumerate(parts):
         here = _fmt_path(parts[:depth]) or "the scene"
@@ -392,9 +392,9 @@ def load_scene(path, overrides: list[str] | tuple = ()) -> Scene:
         scene = from_dict(Scene, data, [], path)
         return _cross_check(scene, path, path.parent)
     except SceneError as exc:
-        # a fault in a value the command line gave names the --set that gave it (found in
-        # review: 'scene.toml: simulation.endtime: unknown key' for --set
-        # simulation.endtime=1 read as a key of the file)
+        # a fault in a value the command line gave names the --set that gave it: for --set
+        # simulation.endtime=1, 'scene.toml: simulation.endtime: unknown key' alone would
+        # send the user to look for the key in the file
         for key, ov in given.items():
             if exc.key == key or exc.key.startswith((key + ".", key + "[")) \
                     or key.startswith((exc.key + ".", exc.key + "[")):
