@@ -115,7 +115,7 @@ def test_fluid_is_renumbered_in_cell_order_and_solids_keep_their_slots(tmp_path)
     assert np.array_equal(ids[solid], np.flatnonzero(solid))
     fluid = ~solid
     assert not np.all(np.diff(ids[fluid]) > 0)
-    # renumbering now leaves the fluid in cell order; it moves only fluid slots
+    # renumbering leaves the fluid in cell order; it moves only fluid slots
     before = {k: getattr(s, k).copy() for k in ("x", "v", "id", "kind", "mass")}
     sim.cell_order()
     keys = sim.cells.cell_keys(s.x[nb:][fluid])

@@ -266,8 +266,8 @@ def test_calibration_holds_for_other_kernels_and_layers(tmp_path, kernel, ratio,
     for layer in range(m):
         sel = away & (k[:, 2] == layer)
         # the calibration is defined on layer 0; the deeper layers that still see the wall
-        # (only with H > 2d) come out exact too (they were held to 5% before review,
-        # session 14: they agree to 1e-9)
+        # (only with H > 2d) come out exact too (they agree to 1e-9, so a 5% bound would
+        # hide a fault)
         np.testing.assert_allclose(s.density[nb:][sel], 1000.0, rtol=1e-6)
 
 
@@ -296,7 +296,7 @@ def test_uniform_pressure_pushes_no_fluid_particle_off_the_floor(tmp_path, kerne
     pressure P, the particles of the floor layers (away from the side walls) then feel no
     net pressure force, in both the pressure pass and the fused pressure + artificial
     viscosity pass: the calibrated wall volumes complete the gradient sum of the cut
-    support. Without mirroring (P_b = 0, found untested in review, session 14) they would
+    support. Without mirroring (P_b = 0) they would
     be pushed by P V_i sum_b V_b grad W, the scale the bound is relative to. The
     calibration makes the density exact; the gradient sum is complete to 1e-9 at H = 2d
     with the cubic spline and to about 1.4e-3 at H = 2.6d (measured)."""

@@ -78,7 +78,7 @@ def test_duck_sink_reaches_the_bottom_and_rests_with_no_water_inside():
     tank's sloshing, which weak artificial viscosity (alpha = 0.05) and free-slip walls
     hardly damp (water kinetic plus potential energy 31.0-32.6 J from 1.6 s to 4 s; kinetic
     1.1-2.7 J), and the waves rock the duck: mean speed 0.008-0.06 m/s up to 6 s
-    (session 12). The speed bound is 0.05 m/s at 2.5 s (measured 0.046)."""
+    (measured). The speed bound is 0.05 m/s at 2.5 s (measured 0.046)."""
     scene, sim = make_sim("duck_sink.toml", ["simulation.end_time=2.5"])
     s = sim.state
     duck = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]

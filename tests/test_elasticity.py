@@ -100,8 +100,8 @@ def test_internal_forces_conserve_momentum():
     f, *_ = forces(rest, x)
     assert np.abs(f.sum(axis=0)).max() < 1e-12 * np.abs(f).sum()
     # and angular momentum: the force is minus the gradient of an energy that a rotation
-    # leaves unchanged, so its torque about any point vanishes (review, session 14: held
-    # only implicitly, through the energy-gradient test)
+    # leaves unchanged, so its torque about any point vanishes (checked here directly, not
+    # only through the energy-gradient test)
     for correct in (True, False):
         r, _ = block(correct=correct)
         f, *_ = forces(r, x)

@@ -40,8 +40,8 @@ def test_a_swallowed_stop_is_raised_again_at_the_next_check():
 
 def test_a_stop_while_the_final_record_is_written_waits_for_it():
     """``deferred``: inside, SIGINT and SIGTERM are latched, not raised (``run`` writes its
-    last record there: a second Ctrl-C left run.json at status "running", review session
-    14); the next ``check`` raises them."""
+    last record there, so that a second Ctrl-C cannot leave run.json at status
+    "running"); the next ``check`` raises them."""
     with interrupt.handled():
         with interrupt.deferred():
             os.kill(os.getpid(), signal.SIGINT)
@@ -56,8 +56,8 @@ def test_a_stop_while_the_final_record_is_written_waits_for_it():
 def test_a_stop_while_the_handlers_are_restored_still_exits_130(monkeypatch, capsys):
     """A stop whose handler runs as ``handled`` restores the caller's handlers, after the
     command has finished, would leave ``cli.main`` as a KeyboardInterrupt and Python would
-    end the process by SIGINT (-2) instead of 130 (seen under heavy load in review,
-    session 14). ``main`` takes it: exit 130 and one line."""
+    end the process by SIGINT (-2) instead of 130 (a race that heavy load makes likely).
+    ``main`` takes it: exit 130 and one line."""
     from contextlib import contextmanager
 
     from sphsolid import cli
@@ -78,8 +78,8 @@ def test_a_stop_inside_a_callback_from_c_is_latched_quietly(capsys, monkeypatch)
     """A stop whose handler runs inside a ctypes callback (as llvmlite's object-cache
     callback while Numba compiles): Python cannot raise it there and reports it through
     ``sys.unraisablehook`` ("Exception ignored ... Traceback"); within ``handled`` that
-    report is dropped, and ``check`` raises the latched stop (found in review, session 14:
-    the traceback broke the one-line rule of test_stopped_during_start_up under load)."""
+    report is dropped, and ``check`` raises the latched stop (the traceback would break
+    the one-line rule of test_stopped_during_start_up)."""
     import ctypes
 
     @ctypes.CFUNCTYPE(None)
@@ -101,10 +101,13 @@ def test_a_stop_inside_a_callback_from_c_is_latched_quietly(capsys, monkeypatch)
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_stopped_during_start_up(tmp_path, sig):
-    """A signal 0.8 s after ``sphsolid run`` starts (duck_stream's start-up, the duck mesh
-    sampled, takes about 2.5 s with a warm cache): exit 130 with one line and no
-    traceback. Before, SIGINT there printed numba's or trimesh's traceback, or was lost
-    (the run finished, exit 0), and SIGTERM ended the process with 143 and no word."""
+    """A signal during ``sphsolid run``'s start-up (duck_stream's, the duck mesh sampled,
+    takes about 2.5 s with a warm cache): exit 130 with one line and no traceback, not
+    numba's or trimesh's traceback, not a stop that is lost (the run finishing, exit 0),
+    and not SIGTERM's silent 143. The signal goes 0.8 s after the start (inside the
+    imports on an idle machine), and never before the command's handlers are armed
+    (``_signals.stop_process`` waits for them: on a busy machine Python's own start-up
+    can take longer than that, and a signal then is Python's, not the command's)."""
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "sphsolid", "run", "scenes/duck_stream.toml", "--out",
            str(out), "--threads", "1", "--quiet", "--set", "simulation.end_time=0.1"]

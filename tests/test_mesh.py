@@ -172,9 +172,8 @@ def test_touching_phases_meet_and_free_surfaces_stay():
     """Two lattice blocks stacked (A below z = 0, B above), V = d^3: with the other block as
     ``others`` (``field.touching_field``), A's top and B's bottom both lie on the plane
     z = 0 between their outermost layers (within 0.05 d; alone, each stops 0.1-0.2 d short
-    of it and they leave a gap: found in review, session 14, as 0.26 d between the layers
-    of two_fluids). A's free faces do not move: its bottom face is the same with B there
-    or not."""
+    of it and they leave a gap, 0.26 d between the layers of two_fluids). A's free faces
+    do not move: its bottom face is the same with B there or not."""
     d = 0.01
     H = 2.0 * d
     g = (np.arange(-5, 5) + 0.5) * d
@@ -379,9 +378,8 @@ def test_mesh_input_errors(tmp_path, capsys):
 @pytest.mark.parametrize("jobs", ["1", "2"])
 def test_an_unreadable_frame_is_an_input_error_naming_it(tmp_path, capsys, jobs):
     """A truncated, empty or fieldless particle file: one line naming it, exit 3, frames
-    finished before it kept. Before (found in review, session 14), ``meshio.read`` ended
-    the process with exit 1 (``sys.exit``), and a pool worker's end surfaced as a
-    ``BrokenProcessPool`` traceback."""
+    finished before it kept; not ``meshio.read``'s own exit 1 (``sys.exit``), nor a pool
+    worker's end surfacing as a ``BrokenProcessPool`` traceback."""
     import meshio
 
     out = make_run(tmp_path)
@@ -424,8 +422,8 @@ def test_parallel_jobs_write_the_same_files(tmp_path, capsys):
 def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) on ``sphsolid
     mesh --jobs 2``: exit 130 with one line and no traceback, no worker left running, no
-    temporary file, and every mesh written is complete. Before the fix the parent waited
-    on workers that had taken the same signal: 20 s here, over 10 min in review."""
+    temporary file, and every mesh written is complete. The parent must not wait on
+    workers that have taken the same signal (that wait lasts seconds to minutes)."""
     import signal
 
     from _signals import stop_process
@@ -448,8 +446,8 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     st.density[st.n_boundary:] = m.point_data["density"][np.argsort(m.point_data["id"])]
     for k in range(48):
         writer.write(k, k / 30, st)
-    # a fine grid, so that each frame takes a while (0.07 d: a stop that waited for the
-    # frames in hand, or took the next queued one, needed about 10 s in review)
+    # a fine grid, so that each frame takes a while (0.07 d: a stop that waits for the
+    # frames in hand, or takes the next queued one, needs about 10 s)
     cmd = [sys.executable, "-m", "sphsolid", "mesh", str(out), "--jobs", "2", "--grid", "0.07"]
     def two_meshes():  # the number of frames meshed when the signal is sent, once >= 2
         n = len(list((out / "meshes").glob("water_*.ply")))
@@ -466,9 +464,8 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     assert not [p for p in meshes if p.name.startswith(".")]  # no temporary files
     done = [p for p in meshes if p.name.startswith("water_") and p.suffix == ".ply"]
     assert 2 <= len(done) < 48
-    # no frame started after the signal: at most the two in hand were finished (before the
-    # fix a worker took the next frame queued to it, as the pool counted the stop as that
-    # frame's failure)
+    # no frame started after the signal: at most the two in hand were finished (a pool
+    # that counts the stop as a frame's failure gives the worker the next frame queued)
     assert len(done) <= at_signal + 2, (at_signal, len(done))
     for p in done:
         assert trimesh.load(p, process=False).is_watertight
@@ -476,8 +473,8 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
 
 def test_in_process_meshing_keeps_ctrl_c(tmp_path):
     """``--jobs 1`` meshes in the command's own process: it must not take on the workers'
-    SIGINT policy (an earlier version of the fix set SIG_IGN there, so that Ctrl-C did
-    nothing, in this process and in every child it started afterwards)."""
+    SIGINT policy (SIG_IGN there would make Ctrl-C do nothing, in this process and in
+    every child it starts afterwards)."""
     import signal
 
     before = signal.getsignal(signal.SIGINT)
@@ -490,8 +487,8 @@ def test_in_process_meshing_keeps_ctrl_c(tmp_path):
 def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     """``sphsolid run --overwrite`` writes the frames again but leaves ``meshes/``: the
     record of each frame holds the particle file it was made from (name, size, mtime),
-    and a changed file is meshed again while an unchanged one is skipped. Before, both
-    were 'already meshed' and the old meshes stayed (found in review, session 12)."""
+    and a changed file is meshed again while an unchanged one is skipped (a check on the
+    mesh files alone would call both 'already meshed' and keep the old meshes)."""
     import meshio
 
     out = make_run(tmp_path)
@@ -520,9 +517,9 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
 def test_a_meshing_stopped_between_its_files_leaves_the_frame_unmeshed(tmp_path, capsys,
                                                                       monkeypatch):
     """``mesh_frame`` writes a frame's files one phase at a time and its record last; the
-    old record goes first. Before (found in review, session 14), a re-mesh stopped after
-    the first phase left the old record beside a new water mesh, and the next ``mesh``
-    skipped the frame as already meshed."""
+    old record goes first, so that a re-mesh stopped after the first phase cannot leave
+    the old record beside a new water mesh for the next ``mesh`` to skip as already
+    meshed."""
     from sphsolid.surface import meshing
     from sphsolid.surface.meshing import RunOutput, Settings, frame_is_meshed, mesh_frame
 
@@ -551,8 +548,8 @@ def test_mesh_names_never_collide(tmp_path):
     """Fluid meshes are named after their material and solid ones after their body; a clash
     gets a suffix checked against every name already taken, and names that would share a
     POV-Ray identifier ("a-b", "a_b") or a file on a case-blind file system ("Duck",
-    "duck") are kept apart too. Before (found in review, session 14), a fluid "water" and
-    solid bodies "water" and "water_2" gave two solids the files water_2_NNNNN.*."""
+    "duck") are kept apart too: a fluid "water" and solid bodies "water" and "water_2"
+    must not give two solids the files water_2_NNNNN.*."""
     from sphsolid.surface.meshing import RunOutput
     from sphsolid.surface.writers import pov_identifier
 
@@ -595,8 +592,8 @@ def test_mesh_names_never_collide(tmp_path):
 def test_a_mesh_file_edited_after_the_run_is_refused(tmp_path, capsys):
     """``run.json`` records each mesh body's file and SHA-256; ``mesh`` skins a solid only
     from that same file, and refuses an edited one (exit 3, naming it and the
-    ``--solids field`` way round). Before (found in review, session 14), a mesh scaled by 2
-    after the run was skinned onto the run's particles at twice the size."""
+    ``--solids field`` way round): a mesh scaled by 2 after the run would otherwise be
+    skinned onto the run's particles at twice the size."""
     cube = tmp_path / "cube.obj"
     v = [(x, y, z) for x in (0.02, 0.06) for y in (0.02, 0.06) for z in (0.0, 0.04)]
     quads = [(1, 2, 4, 3), (5, 7, 8, 6), (1, 5, 6, 2), (3, 4, 8, 7), (1, 3, 7, 5), (2, 6, 8, 4)]

@@ -164,7 +164,7 @@ def test_the_pair_viscosity_is_the_arithmetic_mean():
     """Eq. (7)'s pair viscosity is (mu_i + mu_j) / 2: one particle of mu_i in a medium of
     mu_o feels exactly the force it would feel with both at (mu_i + mu_o) / 2 (a geometric
     or harmonic mean, which also conserve momentum, would not: at 1 : 9 they give 0.6x and
-    0.36x of it). The single-mu tests cannot tell the means apart (review, session 14)."""
+    0.36x of it). The single-mu tests cannot tell the means apart."""
     ks = KERNEL_SETS["cubic"]
     x, volume, start, index, H = rest_lattice(ks, 8, 0.01)
     c = x - x.mean(axis=0)
@@ -190,7 +190,7 @@ def test_a_wall_drags_like_resting_fluid_of_the_particle_s_own_viscosity(kernel_
     would feel over two layers of resting fluid particles of that viscosity and the walls'
     volume: same forces to round-off, a drag against U on the layers within H of the wall
     and none above. Dropping the wall pairs, or giving them mu_b = 0 or the walls' stored
-    velocity, fails it (the wall's term was found untested in review, session 14)."""
+    velocity, fails it."""
     ks = KERNEL_SETS[kernel_set]
     d = 0.01
     H = 2.0 * d

@@ -62,8 +62,8 @@ class Terminal(io.StringIO):
 
 def test_on_a_terminal_close_ends_the_open_line(clock):
     """On a terminal the line is redrawn in place with no newline until the last frame;
-    ``close`` ends it so that an error written next starts a line of its own (before,
-    review session 14: 'ETA 00:09   sphsolid: error: ...' on one line)."""
+    ``close`` ends it so that an error written next starts a line of its own (not
+    'ETA 00:09   sphsolid: error: ...' on one line)."""
     out = Terminal()
     p = prog.Progress(10, 1.0, stream=out)
     p.start(0.0, 0)

@@ -85,10 +85,9 @@ def test_tiny_frame_renders_to_a_png(tmp_path, capsys):
                                                            "is not installed")
 def test_a_picture_is_redone_for_new_particles_or_new_picture_settings(tmp_path, capsys):
     """A picture is current only for the picture settings and the mesh record it was made
-    from (``render/frame_NNNNN.json``). Before (found in review, session 14): a particle
-    file written again (``sphsolid run --overwrite``) kept its old picture, because
-    ``render`` skipped every frame whose PNG was newer than its mesh record, and a new
-    ``--width`` or ``--antialias`` rendered nothing."""
+    from (``render/frame_NNNNN.json``): a particle file written again (``sphsolid run
+    --overwrite``) gets a new picture, and so does a new ``--width`` or ``--antialias``; a
+    check on the PNG's age against its mesh record alone would skip them."""
     import meshio
     import numpy as np
 
@@ -140,7 +139,8 @@ def test_render_without_povray_exits_with_the_tool_code(tmp_path, capsys, monkey
     assert len(lines) == 1 and "POV-Ray" in lines[0] and "apt-get install -y povray" in lines[0]
     assert "Traceback" not in err
     assert not (out / "render").exists()
-    # a usage error is one whatever is installed (it exited 7 here before: review, s. 14)
+    # a usage error is exit 2 whatever is installed (the parser runs before the tool
+    # check and its exit 7)
     assert main(["render", str(out), "--width", "10"]) == 2
     assert "--width" in capsys.readouterr().err
 

@@ -283,7 +283,7 @@ def test_corrupt_or_truncated_checkpoint_is_refused(scene_path, short_run, capsy
 
 
 def test_checkpoint_of_an_older_format_is_refused(scene_path, short_run, capsys):
-    """A format-1 checkpoint (before the particle field ``id``) is refused by its format,
+    """A format-1 checkpoint (without the particle field ``id``) is refused by its format,
     not called "not a sphsolid checkpoint"."""
     ck = short_run / "checkpoint.npz"
     with np.load(ck) as z:
@@ -334,9 +334,9 @@ def test_a_run_stopped_in_frame_0_resumes_as_a_fresh_run(scene_path, reference, 
                                                          capsys, monkeypatch):
     """A stop while frame 0 is written (on a cold Numba cache that includes compiling)
     leaves particles/, scene.toml, maybe frame 0 and run.json, but no checkpoint; --resume
-    then runs from the start, as the README's exit-130 row says (before, found in review,
-    session 14: exit 6, "holds a run but no checkpoint.npz"). A run with later frames and
-    no checkpoint is still refused: starting over would replace them."""
+    then runs from the start, as the README's exit-130 row says (not exit 6, "holds a run
+    but no checkpoint.npz"). A run with later frames and no checkpoint is refused:
+    starting over would replace them."""
     from sphsolid import checkpoint
 
     real = checkpoint.write
@@ -364,7 +364,7 @@ def test_a_run_stopped_in_frame_0_resumes_as_a_fresh_run(scene_path, reference, 
 def test_a_frame_is_counted_once_its_file_is_written(scene_path, tmp_path, capsys,
                                                     monkeypatch):
     """A stop while frame 3's file is written: run.json lists frames 0-2 and the message
-    says 3 frames were kept (before, found in review, session 14: frame 3 was counted)."""
+    says 3 frames were kept (frame 3, not yet written, is not counted)."""
     from sphsolid.io.frames import FrameWriter
 
     real = FrameWriter.write
@@ -384,7 +384,7 @@ def test_a_frame_is_counted_once_its_file_is_written(scene_path, tmp_path, capsy
 
 def test_resuming_with_a_frame_deleted_says_so(scene_path, tmp_path, capsys):
     """A resumed run writes only the frames after its checkpoint: one deleted before is
-    named in a note (before, review session 14: resumed silently)."""
+    named in a note, not resumed silently."""
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--threads", "1", "--set",
                       "simulation.end_time=0.1")

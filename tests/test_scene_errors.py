@@ -152,10 +152,10 @@ def test_usage_error_exits_2(capsys):
 ])
 def test_bad_option_values_are_usage_errors(argv, capsys):
     """Option values that cannot mean anything are refused by the parser (exit 2, the
-    option named), before any file is read. Before, --threads -4 ran on one thread,
-    --jobs -1 ran 'up to 2 jobs', --antialias -1 rendered, and --frames abc gave exit 3,
-    the invalid-scene code (found in review, session 12); an empty range (5:2) and a --set
-    without KEY=VALUE still gave exit 3 until session 13."""
+    option named), before any file is read: --threads -4 does not run on one thread,
+    --jobs -1 does not run 'up to 2 jobs', --antialias -1 does not render, and --frames abc,
+    an empty range (5:2) and a --set without KEY=VALUE are not exit 3, the invalid-scene
+    code."""
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == cli.EXIT_USAGE
@@ -268,9 +268,9 @@ def test_set_bad_value(write, capsys):
 ])
 def test_set_through_a_value_says_what_is_there(write, capsys, override, fragment):
     """A --set path through a value, a list read as a table (or the reverse), or a value
-    with a TOML table after it (a pasted newline: the rest was dropped silently). Before
-    (found in review, session 14): Python's words ("'float' object does not support item
-    assignment", "list indices must be integers or slices, not str"), or exit 0."""
+    with a TOML table after it (a pasted newline, whose rest must not be dropped silently):
+    one line that says what is there, not Python's words ("'float' object does not support
+    item assignment", "list indices must be integers or slices, not str"), nor exit 0."""
     path = write(scene_text())
     assert_scene_error(capsys, path, f"--set {override}".replace("\n", "\\n"), fragment,
                        argv=("--set", override))
@@ -349,8 +349,8 @@ def test_open_box_mesh(write, capsys):
 
 def test_mesh_with_a_vertex_at_1e300_is_refused_quietly(write, capsys):
     """A closed cube with one corner moved to 1e300: one line naming the file, exit 3, and
-    none of numpy's overflow warnings on stderr (found in review, session 14: about ten
-    lines of RuntimeWarning, and the mesh accepted)."""
+    none of numpy's overflow warnings on stderr (about ten lines of RuntimeWarning
+    otherwise), and the mesh not accepted."""
     text = cube_obj(0.06, 0.0).splitlines()
     text[7] = "v 1e300 1e300 1e300"
     write("\n".join(text) + "\n", "far.obj")
@@ -452,8 +452,8 @@ def test_run_into_folder_holding_a_run(write, tmp_path, capsys, restore_threads)
 def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, restore_threads):
     """A folder that is not a run but holds files of a run's names (the user's own
     scene.toml and walls.vtu): exit 5 and the files kept, unless --overwrite; the scene
-    being run is never overwritten, not even with --overwrite. Before (found in review,
-    session 14), both files were replaced silently."""
+    being run is never overwritten, not even with --overwrite; neither file is replaced
+    silently."""
     out = tmp_path / "mine"
     (out / "meshes").mkdir(parents=True)  # the user's own meshes, as scenes/ holds
     (out / "meshes" / "duck.obj").write_text("v 0 0 0\n")
@@ -483,8 +483,8 @@ def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, res
 def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, capsys,
                                                              restore_threads):
     """``--overwrite`` replaces a run with its ``meshes/`` and ``render/``: they show the
-    run replaced (before, review session 14: a shorter new run kept the old run's meshes of
-    the frames beyond its end)."""
+    run replaced (a shorter new run keeps none of the old run's meshes of the frames
+    beyond its end)."""
     path = write(scene_text())
     out = tmp_path / "out"
     assert run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")[0] == EXIT_OK
@@ -504,8 +504,7 @@ def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, c
 
 def test_an_empty_output_dir_and_a_reused_emitter_name_are_refused(write, capsys):
     """``output.dir = ""`` would write into the working folder; an emitter sharing a body's
-    or another emitter's name would make run.json's reports ambiguous (review, session
-    14)."""
+    or another emitter's name would make run.json's reports ambiguous."""
     assert_scene_error(capsys, write(scene_text()), "output.dir", "does not name a folder",
                        argv=("--set", 'output.dir=""'))
     tap = textwrap.dedent("""
@@ -525,8 +524,8 @@ def test_an_empty_output_dir_and_a_reused_emitter_name_are_refused(write, capsys
 
 def test_a_run_s_files_are_readable_by_others(write, tmp_path, capsys, restore_threads):
     """Every file a run and ``mesh`` write gets the umask's usual mode (rw-r--r-- under
-    022), not the temporary file's private 0600 (found in review, session 14: frames,
-    run.json, scene.toml and the checkpoint were 0600)."""
+    022), not the temporary file's private 0600: frames, run.json, scene.toml and the
+    checkpoint included."""
     import stat
 
     from sphsolid.io.files import FILE_MODE
@@ -575,9 +574,8 @@ hold_upper = {hi}
     ("[0.5, 0.5, 0.5]", "[0.6, 0.6, 0.6]", "bodies[0].hold_lower", "holds none"),
 ])
 def test_a_hold_region_that_holds_nothing_is_refused(write, capsys, lo, hi, key, fragment):
-    """A clamp must clamp something (found in review, session 14: an empty or inverted
-    hold region was accepted, and the solid fell freely); ``validate`` reports how many
-    particles a clamp holds."""
+    """A clamp must clamp something (an empty or inverted hold region, if accepted, lets
+    the solid fall freely); ``validate`` reports how many particles a clamp holds."""
     text = scene_text(materials=SOLID.format(lo=lo, hi=hi), bodies="", pressure="")
     assert_scene_error(capsys, write(text), key, fragment)
     text = scene_text(materials=SOLID.format(lo="[0.0, 0.0, 0.0]", hi="[0.04, 0.02, 0.02]"),
@@ -643,10 +641,10 @@ def _nozzle(center, direction=(0.0, 0.0, -1.0), radius=0.02, start=0.0):
 ])
 def test_nozzle_in_a_wall_or_a_body_is_refused(write, capsys, nozzle, key, fragment):
     """Every particle a nozzle places (its disc and the layer one spacing ahead) must start
-    d/2 inside the container, and a nozzle starting at t = 0 not inside a body. Before
-    (found in review, session 14), only the centre was checked: a disc reaching into a
-    wall passed ``validate`` and ``run`` stopped at its first step as unstable (exit 4),
-    and a nozzle inside a body injected particles into it (14% compression)."""
+    d/2 inside the container, and a nozzle starting at t = 0 not inside a body. A check
+    of the centre alone is not enough: a disc reaching into a wall would pass
+    ``validate`` and ``run`` would stop at its first step as unstable (exit 4), and a
+    nozzle inside a body injects particles into it (14% compression)."""
     path = write(scene_text(extra=nozzle))
     assert_scene_error(capsys, path, key, fragment)
 

@@ -459,9 +459,9 @@ def test_sphsolid_validate_refuses_in_one_line(folder, base, edit, sets, key):
         assert f": {key}: " in lines[0], lines[0]
 
 
-# Inputs that crashed before the fixes that came with this test (an overflow, a NaN, a
-# 373 GiB allocation, an endless frame list, a NUL byte in a path, a division by a zero
-# time step): each must now load or be refused in one line.
+# Inputs that lead to an overflow, a NaN, a 373 GiB allocation, an endless frame list, a
+# NUL byte in a path or a division by a zero time step unless the loader checks them:
+# each must load or be refused in one line.
 KNOWN = [
     ("mesh", ["bodies[0].scale=1e9"]),
     ("mesh", ['bodies[0].file="a\\u0000b"']),

@@ -357,8 +357,8 @@ def test_l2_restoring_force_matches_surface_energy(s):
     print(f"s={s:+.1f}: -sigma dA/ds {exact:+.3e}, paper {paper / exact - 1:+.1%}, "
           f"shipped {shipped / exact - 1:+.1%}, mueller {mueller / exact - 1:+.1%}")
     assert abs(paper / exact - 1) < 0.20
-    # the pass as shipped (both averages on): its magnitude was held only by the slow
-    # suite's Young-Laplace and Rayleigh tests before (review, session 14)
+    # the pass as shipped (both averages on): its magnitude is held here too, not only by
+    # the slow suite's Young-Laplace and Rayleigh tests
     assert abs(shipped / exact - 1) < 0.20
     assert abs(paper / exact - 1) <= abs(mueller / exact - 1) + 0.05
 

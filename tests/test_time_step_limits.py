@@ -32,8 +32,8 @@ def limits(name, overrides=(), v_max=0.0, a_max=0.0):
 
 def test_an_emitted_fluid_s_viscosity_sets_the_viscous_limit():
     """duck_stream's water comes only from its tap: with a viscosity of 0.5 m^2/s it must
-    set 0.125 h^2 / nu (before the fix the bodies alone were scanned, nu_max was the duck's
-    1e-6 and the step stayed 4 times too long)."""
+    set 0.125 h^2 / nu (a scan of the bodies alone gives the duck's nu_max of 1e-6 and a
+    step 4 times too long)."""
     nu = 0.5
     scene, asm, lim = limits("duck_stream.toml", ["materials[0].kinematic_viscosity=0.5",
                                                   "physics.viscosity={}"])
@@ -46,8 +46,7 @@ def test_an_emitted_fluid_s_viscosity_sets_the_viscous_limit():
 def test_the_viscous_limit_takes_the_pair_viscosity_between_materials():
     """duck_float: water (1000 kg/m^3) and a duck (100 kg/m^3), both nu = 0.01 m^2/s. Eq. (7)
     gives a duck particle next to water the viscosity (mu_w + mu_d) / (2 rho_d) = 5.5 nu,
-    and the limit is 0.125 h^2 over that (before, over nu alone: found in review, session
-    14)."""
+    and the limit is 0.125 h^2 over that, not over nu alone."""
     nu = 0.01
     scene, asm, lim = limits("duck_float.toml", ["materials[0].kinematic_viscosity=0.01",
                                                  "materials[1].kinematic_viscosity=0.01",

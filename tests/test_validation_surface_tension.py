@@ -103,11 +103,10 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
     """Relaxed spheres: the static drop's particles after 0.4 s (settled, no longer a
     lattice). Both models evaluated on the same particles. Measured, mean kappa/(2/R) and
     mean kappa_i r_i/2 (each particle against the sphere through it): R/d = 6: paper
-    1.185 / 1.019, Müller 4.74 / 4.08; R/d = 10: paper 1.100 / 1.002, Müller 7.79 / 7.14
-    (before the changes of issue 4's fix: paper 1.244 / 1.071 and 1.163 / 1.064).
+    1.185 / 1.019, Müller 4.74 / 4.08; R/d = 10: paper 1.100 / 1.002, Müller 7.79 / 7.14.
     The paper model must be within 25% on the per-particle measure and on kappa/(2/R) at
-    R/d = 10 (30% at R/d = 6, whose 1.244 sits at the edge of 25% and comes out of a
-    chaotic relaxation), and closer than Müller's on both."""
+    R/d = 10 (30% at R/d = 6, whose particles come out of a chaotic relaxation), and
+    closer than Müller's on both."""
     x = relaxed_drop(Rd)
     paper = curvature_on(x, "paper_eq10", Rd)
     mueller = curvature_on(x, "mueller2003", Rd)
@@ -246,14 +245,14 @@ def run_rayleigh(model: str, Rd: float = 10.0, end: float = RAYLEIGH_END):
 
 @pytest.fixture(scope="module")
 def rayleigh():
-    """Both models' runs and fits. Measured (2026-12-13, R/d = 10, 1 Numba thread, about
+    """Both models' runs and fits. Measured (R/d = 10, 1 Numba thread, about
     2.5 min for paper_eq10 and 1.5 min for mueller2003): paper_eq10 period 0.2588 s
     (-0.6%), amplitude decaying at 1.1 1/s, rms residual 0.0017 against a fitted
     amplitude 0.138, no particle beyond 1.5 R; mueller2003: period 0.2038 s (-21.7%),
-    decaying at 4.4 1/s, 49 particles beyond 1.5 R. Before the area normalisation, the
+    decaying at 4.4 1/s, 49 particles beyond 1.5 R. Without the area normalisation, the
     force along the normal, the smoothed normals and the reliability ramp of
-    ``surface_tension_paper`` (its docstring, step 4) the paper model did not oscillate:
-    |a| reached 2.57 and 1216 of 4224 particles left (``benchmarks/rayleigh_diagnostics.py``
+    ``surface_tension_paper`` (its docstring, step 4) the paper model does not oscillate:
+    |a| reaches 2.57 and 1216 of 4224 particles leave (``benchmarks/rayleigh_diagnostics.py``
     shows why)."""
     out = {}
     for model, end in (("paper_eq10", RAYLEIGH_END), ("mueller2003", 0.4)):

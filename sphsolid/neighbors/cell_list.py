@@ -62,8 +62,8 @@ def row_blocks(start: np.ndarray, nblocks: int | None = None) -> np.ndarray:
     ``prange`` hands each thread an equal share of the *rows*, and rows in cell order are
     not equal: on duck_stream restored at t = 2.5 s the first half of the rows (the pool,
     the duck) holds 112,477 pairs and the second (the jet, the splashes) 85,187, so the
-    second thread idled for a quarter of each pair pass. Each row's sum is made as before,
-    by one thread in its own order, so the results are the same bit for bit for any block
+    second thread would idle for a quarter of each pair pass. Each row's sum is made either
+    way by one thread in its own order, so the results are the same bit for bit for any block
     count (``tests/test_neighbors.py``)."""
     if nblocks is None:
         nblocks = numba.get_num_threads()
