@@ -119,37 +119,60 @@ def test_curvature_of_relaxed_particle_spheres(Rd):
     assert abs(mueller[0] - 1.0) > abs(paper[0] - 1.0)
 
 
-def _diagnostics():
-    """``benchmarks/rayleigh_diagnostics.py`` (not a package: imported from its folder)."""
-    from _bench import bench_modules
+#: Rayleigh's l = 2 stiffness: Q = -K eps for the radial displacement eps r P2(cos theta)
+#: of a sphere of radius R (area 4 pi R^2 (1 + 2/5 eps^2))
+K_RAYLEIGH = 2 * SIGMA * 4 * np.pi * R * R * 0.8
 
-    (rayleigh_diagnostics,) = bench_modules("rayleigh_diagnostics")
-    return rayleigh_diagnostics
+
+def l2_displacements(x0: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The l = 2 flow map's displacement of the points ``x0`` about their centroid, split
+    into its radial part ``eps r P2(cos theta) e_r`` and its tangential part
+    ``-1.5 eps r sin(theta) cos(theta) e_theta`` (the latter keeps a sphere a sphere and
+    only bunches or spreads its outer layer)."""
+    X = x0 - x0.mean(axis=0)
+    r = np.linalg.norm(X, axis=1)
+    ct = X[:, 2] / r
+    st = np.sqrt(np.maximum(1.0 - ct * ct, 0.0))
+    phi = np.arctan2(X[:, 1], X[:, 0])
+    e_r = X / r[:, None]
+    e_t = np.stack([ct * np.cos(phi), ct * np.sin(phi), -st], axis=1)
+    xi_r = eps * r * (1.5 * ct * ct - 0.5)   # eps r P2(cos theta)
+    xi_t = -1.5 * eps * r * st * ct          # the l = 2 flow map's tangential part
+    return xi_r[:, None] * e_r, xi_t[:, None] * e_t
 
 
 def l2_force(sim, x) -> float:
-    """Q = sum_i F_i . (-x, -y, 2z) of the surface-tension passes alone at positions x
-    (``benchmarks/rayleigh_diagnostics.py``'s ``surface_q``, the check this test makes)."""
-    sim.state.x[:] = x
-    return _diagnostics().surface_q(sim)
+    """Q = sum_i F_i . (-x, -y, 2z), the generalised l = 2 force of the surface-tension
+    passes alone at positions x (after the neighbour, density and EOS passes)."""
+    s = sim.state
+    s.x[:] = x
+    by_name = {p.name: p for p in sim.passes}
+    for name in ("neighbors", "density", "eos"):
+        by_name[name].run(sim)
+    s.force[:] = 0.0
+    for name in ("surface_normal", "surface_curvature", "surface_tension"):
+        if name in by_name:
+            by_name[name].run(sim)
+    X = s.x - s.x.mean(axis=0)
+    return float(np.sum(s.force * X * np.array([-1.0, -1.0, 2.0])))
 
 
 def test_l2_force_follows_the_shape_not_the_packing():
-    """``benchmarks/rayleigh_diagnostics.py``'s check on the relaxed sphere (R/d = 10): the
-    generalised l = 2 force of a radial displacement eps r P2(cos theta) must be Rayleigh's
-    -K eps (K = 2 sigma 4 pi R^2 4/5) within 25%, and that of the purely tangential part
-    of the l = 2 flow map, which leaves the sphere a sphere and only bunches or spreads
-    the outer layer, below 0.15 K |eps|. Measured (eps = +0.05 / -0.05): radial -0.87 /
-    -0.90 K eps, tangential +0.00 / -0.04 K eps. The paper's force as printed gave
-    +0.77 / +0.24 (the wrong sign) and -0.77 / -1.35 on the spheres it relaxed."""
+    """The l = 2 check on the relaxed sphere (R/d = 10): the generalised l = 2 force of a
+    radial displacement eps r P2(cos theta) must be Rayleigh's -K eps
+    (K = 2 sigma 4 pi R^2 4/5) within 25%, and that of the purely tangential part of the
+    l = 2 flow map, which leaves the sphere a sphere and only bunches or spreads the outer
+    layer, below 0.15 K |eps|. A force that follows the outer layer's packing instead of
+    the shape feeds the mode: during an oscillation the packing lags the shape. Measured
+    (eps = +0.05 / -0.05): radial -0.87 / -0.90 K eps, tangential +0.00 / -0.04 K eps.
+    The paper's force as printed gives +0.77 / +0.24 (the wrong sign) and -0.77 / -1.35
+    on the spheres it relaxes."""
     x0 = relaxed_drop(10.0)
     sc = drop_scene("paper_eq10", 10.0)
     sim = Simulation(sc, assemble(sc))
-    D = _diagnostics()
-    assert (D.R, D.SIGMA) == (R, SIGMA)  # K below is Rayleigh's for this test's drop
-    K = D.K_RAYLEIGH  # 2 sigma 4 pi R^2 4/5
+    K = K_RAYLEIGH
     for eps in (0.05, -0.05):
-        xi_r, xi_t = D.l2_displacements(x0, eps)
+        xi_r, xi_t = l2_displacements(x0, eps)
         radial = l2_force(sim, x0 + xi_r) / (K * eps)
         tangential = l2_force(sim, x0 + xi_t) / (K * eps)
         print(f"eps {eps:+.2f}: radial {radial:+.2f} K eps, tangential {tangential:+.2f} K eps")
@@ -252,8 +275,8 @@ def rayleigh():
     decaying at 4.4 1/s, 49 particles beyond 1.5 R. Without the area normalisation, the
     force along the normal, the smoothed normals and the reliability ramp of
     ``surface_tension_paper`` (its docstring, step 4) the paper model does not oscillate:
-    |a| reaches 2.57 and 1216 of 4224 particles leave (``benchmarks/rayleigh_diagnostics.py``
-    shows why)."""
+    |a| reaches 2.57 and 1216 of 4224 particles leave
+    (``test_l2_force_follows_the_shape_not_the_packing`` shows why)."""
     out = {}
     for model, end in (("paper_eq10", RAYLEIGH_END), ("mueller2003", 0.4)):
         rec = run_rayleigh(model, end=end)

@@ -9,12 +9,13 @@ Why sphsolid has it, and what it does not do. The paper's surface-tension force
 (``surface_tension_paper``) is a function of the particle *arrangement* as well as of the
 shape: each outer-layer particle carries ``V_i |grad C_i|`` of the interface whatever the
 area around it, so the pull per unit area follows the number of outer particles per unit
-area. ``benchmarks/rayleigh_diagnostics.py`` splits the l = 2 displacement of a relaxed
-drop (R/d = 10) into its radial and tangential parts: the radial part alone (the shape
-changes, the same particles stay on the surface, spread) gives +0.23 to +0.75 of
-Rayleigh's restoring force, with the wrong sign; the tangential part alone (still a
-sphere, the outer layer bunched at the poles) gives -0.75 to -1.33 of it. The packing
-follows the flow and lags the shape, so the force feeds the mode (issue 4). Shifting
+area. The l = 2 check of ``tests/test_validation_surface_tension.py`` splits the l = 2
+displacement of a relaxed drop (R/d = 10) into its radial and tangential parts: the
+radial part alone (the shape changes, the same particles stay on the surface, spread)
+gives +0.23 to +0.75 of Rayleigh's restoring force, with the wrong sign; the tangential
+part alone (still a sphere, the outer layer bunched at the poles) gives -0.75 to -1.33
+of it. The packing follows the flow and lags the shape, so the force feeds the mode
+(issue 4). Shifting
 was meant to keep the arrangement uniform so that the force follows the shape. Measured
 at R/d = 10 with coefficient 0.2, from a lattice sphere given the l = 2 potential flow:
 the drop oscillates but with a period 13-14% short of Rayleigh's, and whether the

@@ -84,10 +84,11 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    with ``S_i = sigma_air G_free + sum_k sigma_ik G_k`` (inward) makes each particle carry
    a fixed share V_i |S_i| of the surface delta function however spread or bunched its
    layer is, so the force follows the packing of the outer particles, not the shape
-   (``benchmarks/rayleigh_diagnostics.py``: at R/d = 10 a purely radial l = 2
-   displacement of a relaxed sphere gave a generalised force of +0.23..+0.75 K eps, the
-   wrong sign, and a purely tangential one, which leaves the sphere a sphere,
-   -0.75..-1.33 K eps; the drop's l = 2 mode grew until it broke up). sphsolid applies
+   (the l = 2 check, ``tests/test_validation_surface_tension.py``: at R/d = 10 a purely
+   radial l = 2 displacement of a relaxed sphere gave a generalised force of
+   +0.23..+0.75 K eps, the wrong sign, and a purely tangential one, which leaves the
+   sphere a sphere, -0.75..-1.33 K eps; the drop's l = 2 mode grew until it broke up).
+   sphsolid applies
 
        F_i = omega_i V_i kappa_i (1 + kappa_i delta / 2)^2 (S_i . n_i) n_i / Lambda_i ,
 
