@@ -139,7 +139,7 @@ class Simulation:
         so after a while a particle's neighbours sit anywhere in memory and every pair loop
         waits on the cache: without the renumbering a step took 1.06x as long on both duck
         scenes (1 thread, CPU time, restored states; 2 threads, ``paper_table.py --ab``:
-        1.17x and 1.08x per frame; benchmarks/README.md). Solids keep their slots (their
+        1.17x and 1.08x per frame; docs/performance.md). Solids keep their slots (their
         rest configuration and held particles are indices) and walls never move. The
         permutation is a function of the positions alone (a stable sort by cell), made
         where the run could be resumed, so it is the same for any thread count and in a
