@@ -695,3 +695,51 @@ def test_surface_tension_and_ellipsoid_keys_refused_in_one_line(capsys, scene, s
                                                                 fragment):
     argv = [a for s in sets for a in ("--set", s)]
     assert_scene_error(capsys, scene, key, fragment, argv=argv)
+
+
+# --------------------------------------------------------------------------- meaningless physics
+def test_fluid_without_pressure_is_refused(write, capsys):
+    """Nothing but the pressure force keeps a fluid's particles apart: a fluid body in a
+    scene without [physics.pressure] would fall through itself and end with exit 0."""
+    path = write(scene_text(pressure=""))
+    assert_scene_error(capsys, path, "physics.pressure", "bodies[0]", "falls through itself")
+
+
+def test_fluid_emitter_without_pressure_is_refused(write, capsys):
+    solid = """
+    [[materials]]
+    name = "jelly"
+    kind = "solid"
+    density = 1000.0
+    youngs_modulus = 1e5
+    poisson_ratio = 0.3
+    """
+    tap = """
+    [[emitters]]
+    name = "tap"
+    material = "water"
+    center = [0.05, 0.05, 0.08]
+    direction = [0.0, 0.0, -1.0]
+    radius = 0.02
+    speed = 1.0
+    max_particles = 100
+    """
+    path = write(scene_text(materials=MATERIAL + solid, bodies=BODY.replace('"water"', '"jelly"'),
+                            pressure="", extra=tap + "\n[physics.elasticity]\n"))
+    assert_scene_error(capsys, path, "physics.pressure", "emitters[0]")
+
+
+def test_solid_without_pressure_is_valid(write, capsys):
+    """A scene of solids alone may leave the pressure out (elasticity holds them)."""
+    solid = """
+    [[materials]]
+    name = "jelly"
+    kind = "solid"
+    density = 1000.0
+    youngs_modulus = 1e5
+    poisson_ratio = 0.3
+    """
+    path = write(scene_text(materials=solid, bodies=BODY.replace('"water"', '"jelly"'),
+                            pressure="", extra="[physics.elasticity]\n"))
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == EXIT_OK, err

@@ -314,6 +314,19 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         if e.radius < 0.5 * d:
             raise SceneError(file, f"{here}.radius",
                              f"smaller than half a particle spacing ({0.5 * d} m)")
+    if scene.physics.pressure is None:
+        # without a pressure force nothing keeps a fluid's particles apart: it falls
+        # through itself onto the floor, a run that ends with exit 0 and means nothing
+        fluid = {m.name for m in scene.materials if m.kind == "fluid"}
+        users = [f"bodies[{i}]" for i, b in enumerate(scene.bodies) if b.material in fluid]
+        users += [f"emitters[{i}]" for i, e in enumerate(scene.emitters)
+                  if e.material in fluid]
+        if users:
+            raise SceneError(file, "physics.pressure",
+                             f"the scene has fluid ({', '.join(users[:3])}"
+                             f"{' ...' if len(users) > 3 else ''}) but no [physics.pressure] "
+                             f"table: without a pressure force the fluid falls through "
+                             f"itself; add [physics.pressure]")
     if scene.physics.artificial_viscosity is not None and scene.physics.pressure is None:
         raise SceneError(file, "physics.artificial_viscosity",
                          "needs the speed of sound of a [physics.pressure] table")
