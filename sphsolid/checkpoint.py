@@ -36,15 +36,19 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .errors import CommandError, ExitCode
+from .io import layout
 from .io.files import atomic_write
 from .state import FIELDS
 
-NAME = "checkpoint.npz"
+NAME = layout.CHECKPOINT
 FORMAT = 2  # 2: the particle field ``id`` (storage is renumbered in cell order)
 
 
-class CheckpointError(Exception):
+class CheckpointError(CommandError):
     """A run cannot be resumed; the message is one line for the user."""
+
+    code = ExitCode.RESUME
 
 
 def fingerprint(scene, asm) -> str:

@@ -1,17 +1,8 @@
 """Command line: parse -> load scene -> assemble -> run. No physics here.
 
-Exit codes (also in the README):
-
-== =============================================================
-0  success
-2  usage error (unknown command or option, or a meaningless option value)
-3  invalid scene: bad key, value, mesh or geometry; nothing was run
-4  the simulation went unstable; finished frames stay readable
-5  output folder problem (holds another run; cannot write)
-6  cannot resume (--resume): no, a corrupt or another scene's checkpoint; nothing was run
-7  an external tool is missing or failed (``render``: POV-Ray, ffmpeg for --video)
-130 interrupted (Ctrl-C / SIGTERM); finished frames stay readable
-== =============================================================
+A command returns :attr:`ExitCode.OK` or raises a :class:`~sphsolid.errors.CommandError`,
+which :func:`main` prints as one line and turns into its exit code
+(:class:`~sphsolid.errors.ExitCode` lists them, and so does the README).
 """
 from __future__ import annotations
 
@@ -21,23 +12,13 @@ import shutil
 import sys
 from pathlib import Path
 
+from . import __version__
 from .advice import density_ratio_notes
-
-EXIT_OK = 0
-EXIT_USAGE = 2
-EXIT_SCENE = 3
-EXIT_UNSTABLE = 4
-EXIT_OUTPUT = 5
-EXIT_RESUME = 6
-EXIT_TOOL = 7
-EXIT_INTERRUPTED = 130
-
-
-_ERRORS: list = []  # the error lines of the command in hand (cli.main)
+from .errors import CommandError, ExitCode, Interrupted, OutputError, RunUnstable
+from .io import layout
 
 
 def _err(msg: str) -> None:
-    _ERRORS.append(msg)
     print(f"sphsolid: error: {msg}", file=sys.stderr)
 
 
@@ -109,46 +90,37 @@ def cmd_validate(args) -> int:
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")
     for note in density_ratio_notes(scene):
         print(f"note             {note}")
-    return EXIT_OK
-
-
-#: what a run writes in OUT
-_RUN_FILES = ("particles", "failure_dump.vtu", "run.json", "particles.pvd", "walls.vtu",
-              "scene.toml", "checkpoint.npz")
-#: what ``mesh`` and ``render`` write in a run's folder: replaced with the run, and only
-#: where OUT is a run (a folder of the user's may hold a meshes/ of its own, as scenes/ does)
-_DERIVED = ("meshes", "render")
+    return ExitCode.OK
 
 
 def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
     """Make OUT ready for a fresh run. A run there is replaced only with ``--overwrite``,
     its meshes and pictures with it (they show the run replaced). A folder that is not a
     run but holds a file of a run's name (a scene.toml of the user's, say) is left alone
-    unless ``--overwrite``; the scene being run is never overwritten. Before (found in
-    review, session 14), only ``run.json`` and ``particles/`` were looked for: a run in a
-    folder holding the user's own ``scene.toml`` replaced it silently, and ``--overwrite``
-    kept the replaced run's meshes and pictures beside the new frames."""
-    is_run = (out / "run.json").exists() or (out / "particles").exists()
+    unless ``--overwrite``; the scene being run is never overwritten."""
+    is_run = layout.is_run(out)
     # a run's own scene.toml may be run again in its folder (it is its resolved copy); a
     # scene.toml of the user's in a folder that is not a run is never replaced
-    if not is_run and scene_path is not None and (out / "scene.toml").exists() and \
-            (out / "scene.toml").resolve() == Path(scene_path).resolve():
-        raise FileExistsError(f"--out {out} would overwrite the scene being run ({scene_path}) "
-                              f"with its resolved copy; choose another --out")
-    clash = [name for name in _RUN_FILES + (_DERIVED if is_run else ())
+    if not is_run and scene_path is not None and (out / layout.SCENE).exists() and \
+            (out / layout.SCENE).resolve() == Path(scene_path).resolve():
+        raise OutputError(f"--out {out} would overwrite the scene being run ({scene_path}) "
+                          f"with its resolved copy; choose another --out")
+    # meshes/ and render/ only where OUT is a run: a folder of the user's may hold a
+    # meshes/ of its own, as scenes/ does
+    clash = [name for name in layout.RUN_FILES + (layout.DERIVED if is_run else ())
              if (out / name).exists()]
     if not clash:
         return
     if not overwrite:
         if is_run:
-            raise FileExistsError(f"{out} already holds a run; pass --resume to continue it, "
-                                  f"--overwrite to replace it or choose another --out")
-        raise FileExistsError(f"{out} is not a run folder but holds {', '.join(clash)}, which "
-                              f"a run would replace; choose another --out, or pass "
-                              f"--overwrite to replace them")
+            raise OutputError(f"{out} already holds a run; pass --resume to continue it, "
+                              f"--overwrite to replace it or choose another --out")
+        raise OutputError(f"{out} is not a run folder but holds {', '.join(clash)}, which "
+                          f"a run would replace; choose another --out, or pass "
+                          f"--overwrite to replace them")
     for name in clash:
         p = out / name
-        if name in _DERIVED:
+        if name in layout.DERIVED:
             from .surface.commands import remove_mesh_and_render_files
 
             remove_mesh_and_render_files(p)
@@ -161,26 +133,24 @@ def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
 def _checkpoint_to_resume(out: Path):
     """--resume: ``(checkpoint, fresh)``. The checkpoint of OUT's run, or None where OUT
     holds no run yet, or a run stopped before its first checkpoint (``fresh``: at most
-    frame 0 written, which the new run writes again): it starts afresh. Before (found in
-    review, session 14), a run stopped during frame 0 (which, on a cold Numba cache,
-    includes the compilation) left a folder that --resume refused. A run with later frames
-    but no checkpoint is still refused: starting over would replace its frames."""
+    frame 0 written, which the new run writes again, so a run stopped while frame 0 was
+    made, Numba's compilation included, can be resumed): it starts afresh. A run with
+    later frames but no checkpoint is refused: starting over would replace its frames."""
     from . import checkpoint
 
-    if (out / checkpoint.NAME).exists():
-        return checkpoint.read(out / checkpoint.NAME), False
-    if (out / "run.json").exists() or (out / "particles").exists():
-        frames = sorted((out / "particles").glob("frame_*.vtu")) \
-            if (out / "particles").is_dir() else []
-        if all(p.name == "frame_00000.vtu" for p in frames):
+    if (out / layout.CHECKPOINT).exists():
+        return checkpoint.read(out / layout.CHECKPOINT), False
+    if layout.is_run(out):
+        pdir = out / layout.PARTICLES
+        frames = sorted(pdir.glob(layout.FRAME_GLOB)) if pdir.is_dir() else []
+        if all(p.name == layout.FRAME.format(k=0) for p in frames):
             return None, True
-        raise checkpoint.CheckpointError(f"{out} holds a run but no {checkpoint.NAME} to "
+        raise checkpoint.CheckpointError(f"{out} holds a run but no {layout.CHECKPOINT} to "
                                          f"resume from; pass --overwrite to start over")
     return None, False
 
 
 def cmd_run(args) -> int:
-    from .checkpoint import CheckpointError
     from .io.progress import Progress
     from .scene import dump_scene
     from .simulation import Run, Simulation, frame_times
@@ -195,18 +165,13 @@ def cmd_run(args) -> int:
     resume = None
     try:
         if out.exists() and not out.is_dir():
-            raise NotADirectoryError(f"--out {out} is a file, not a folder; choose another "
-                                     f"--out")
+            raise OutputError(f"--out {out} is a file, not a folder; choose another --out")
         resume, fresh = _checkpoint_to_resume(out) if args.resume else (None, False)
         if resume is None:
             _prepare_out(out, args.overwrite or fresh, args.scene)
         out.mkdir(parents=True, exist_ok=True)
-    except CheckpointError as exc:
-        _err(str(exc))
-        return EXIT_RESUME
     except OSError as exc:
-        _err(str(exc))
-        return EXIT_OUTPUT
+        raise OutputError(str(exc)) from None
     sim = Simulation(scene, asm)
     n_frames = len(frame_times(scene.simulation.end_time, scene.simulation.fps)) - 1
     progress = Progress(n_frames, scene.simulation.end_time, quiet=args.quiet)
@@ -223,7 +188,7 @@ def cmd_run(args) -> int:
                              f"(t = {sim.t:.6g} s, step {sim.steps})")
             gone = [k for k in range(run.first) if run.writer is not None
                     and not run.writer.frame_path(k).exists()]
-            if gone:  # a resumed run writes only later frames (review, session 14)
+            if gone:  # a resumed run writes only later frames
                 progress.message(f"note: frame{'s' * (len(gone) > 1)} "
                                  f"{', '.join(map(str, gone[:10]))}"
                                  f"{' ...' if len(gone) > 10 else ''} of {out} "
@@ -231,30 +196,28 @@ def cmd_run(args) -> int:
                                  f"run does not write {'them' if len(gone) > 1 else 'it'} "
                                  f"again (--overwrite runs from the start)")
         run.execute()
-    except CheckpointError as exc:
+    except CommandError:  # a checkpoint that does not fit the scene
         progress.close()
-        _err(str(exc))
-        return EXIT_RESUME
+        raise
     except Unstable as exc:
         f = run.failure
         dump = f"; dump in {out / f['dump']}" if f["particle_ids"] else ""
         progress.close()
-        _err(f"{args.scene}: unstable at t = {f['time']:.6g} s, step {f['step']}: {exc} "
-             f"[quantity: {f['quantity']}; particle ids {f['particle_ids'][:10]}"
-             f"{' ...' if len(f['particle_ids']) > 10 else ''}]{dump}; "
-             f"{len(run.frames)} finished frames kept in {out}")
-        return EXIT_UNSTABLE
+        raise RunUnstable(f"{args.scene}: unstable at t = {f['time']:.6g} s, step "
+                          f"{f['step']}: {exc} [quantity: {f['quantity']}; particle ids "
+                          f"{f['particle_ids'][:10]}"
+                          f"{' ...' if len(f['particle_ids']) > 10 else ''}]{dump}; "
+                          f"{len(run.frames)} finished frames kept in {out}") from None
     except KeyboardInterrupt:
         kept = len(run.frames) if run is not None else 0
         progress.close()
-        _err(f"interrupted at t = {sim.t:.6g} s; {kept} finished frames kept in {out}")
-        return EXIT_INTERRUPTED
+        raise Interrupted(f"interrupted at t = {sim.t:.6g} s; {kept} finished frames kept "
+                          f"in {out}") from None
     except OSError as exc:
         progress.close()
-        _err(f"cannot write output: {exc}")
-        return EXIT_OUTPUT
+        raise OutputError(f"cannot write output: {exc}") from None
     progress.message(run.summary())
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def cmd_keys(args) -> int:
@@ -271,7 +234,7 @@ def cmd_keys(args) -> int:
         unit_s = f" [{unit}]" if unit else ""
         print(f"{key}{unit_s}: {tname}, default {default!r}"
               f"{'; ' + '; '.join(bounds) if bounds else ''}. {doc}")
-    return EXIT_OK
+    return ExitCode.OK
 
 
 def cmd_mesh(args) -> int:
@@ -336,6 +299,7 @@ def _set_item(text: str) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sphsolid", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action="version", version=f"sphsolid {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     def scene_args(sp):
@@ -403,18 +367,17 @@ def main(argv=None) -> int:
     """The command line; returns the exit code. A stop whose handler runs while
     ``interrupt.handled`` restores the caller's handlers (after the command's own
     handling) would leave this function as a KeyboardInterrupt, and Python would then end
-    the process by SIGINT (-2) instead of 130: it is taken here too (seen once in review,
-    session 14, under heavy load: the one line printed, then -2)."""
-    _ERRORS.clear()
+    the process by SIGINT (-2) instead of 130: it is taken here too."""
+    said = []  # the error line of the command, once printed
     try:
-        return _main(argv)
+        return int(_main(argv, said))
     except KeyboardInterrupt:
-        if not _ERRORS:  # the command's own line, if it wrote one, says it already
+        if not said:  # the command's own line, if it wrote one, says it already
             _err("interrupted")
-        return EXIT_INTERRUPTED
+        return int(ExitCode.INTERRUPTED)
 
 
-def _main(argv) -> int:
+def _main(argv, said: list) -> int:
     from .io import interrupt
 
     with interrupt.handled():  # first: a Ctrl-C from here on ends in one line
@@ -423,9 +386,14 @@ def _main(argv) -> int:
             rc = args.func(args)
             sys.stdout.flush()  # here, not at exit: a closed pipe is then caught below
             return rc
+        except CommandError as exc:  # every expected failure: one line and its code
+            said.append(exc)
+            _err(str(exc))
+            return exc.code
         except KeyboardInterrupt:  # before a command's own handling (start-up): no output yet
+            said.append(None)
             _err("interrupted before any frame was written")
-            return EXIT_INTERRUPTED
+            return ExitCode.INTERRUPTED
         except BrokenPipeError:
             # the reader of our standard output left (``sphsolid keys | head``): stop
             # quietly; what is still buffered goes to /dev/null, not into a traceback
@@ -436,11 +404,4 @@ def _main(argv) -> int:
                 os.dup2(devnull, sys.stdout.fileno())
             except (OSError, ValueError, AttributeError):  # stdout not a file (embedded use)
                 pass
-            return EXIT_OK
-        except Exception as exc:
-            from .scene import SceneError  # here: the import itself may take the Ctrl-C
-
-            if isinstance(exc, SceneError):
-                _err(str(exc))
-                return EXIT_SCENE
-            raise
+            return ExitCode.OK

@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import math
 import platform
-import re
 import time
 from pathlib import Path
 
@@ -26,15 +25,12 @@ import numpy as np
 
 from . import __version__
 from . import checkpoint
-from .io import interrupt
+from .io import interrupt, layout
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
 from .neighbors import CellList
 from .state import Kind
 from .step import Unstable, build_passes
-
-
-_TEMPORARY = re.compile(r"^\.(frame_\d+|checkpoint|run|particles|scene|walls|failure_dump)\..+")
 
 
 def frame_times(end_time: float, fps: float) -> list[float]:
@@ -224,7 +220,7 @@ class Run:
         self.writer = FrameWriter(self.out) if sim.scene.output.particles else None
         if self.writer is not None:
             self.writer.times = pvd
-        atomic_write_text(self.out / "scene.toml", scene_text)
+        atomic_write_text(self.out / layout.SCENE, scene_text)
 
     def _restore(self, ck) -> list:
         sim = self.sim
@@ -236,14 +232,14 @@ class Run:
         self.wall_before = float(meta["wall_seconds"])
         self.resumes = meta["resumes"] + [{"frame": k, "time": sim.t, "steps": sim.steps}]
         # a frame written after the checkpoint (or a dump) belongs to the part run again
-        for f in (self.out / "particles").glob("frame_*.vtu"):
+        for f in (self.out / layout.PARTICLES).glob(layout.FRAME_GLOB):
             if f.stem[6:].isdigit() and int(f.stem[6:]) > k:
                 f.unlink()
-        (self.out / "failure_dump.vtu").unlink(missing_ok=True)
+        (self.out / layout.FAILURE_DUMP).unlink(missing_ok=True)
         # the temporary file of a write the stopped run did not finish (io/files.py)
-        for folder in (self.out, self.out / "particles"):
+        for folder in (self.out, self.out / layout.PARTICLES):
             for f in folder.glob(".*"):
-                if _TEMPORARY.match(f.name) and f.is_file():
+                if layout.RUN_TEMPORARY.match(f.name) and f.is_file():
                     f.unlink()
         return [(int(j), float.fromhex(th)) for j, th in meta["pvd_times"] if int(j) <= k]
 
@@ -277,7 +273,7 @@ class Run:
         }
 
     def save_record(self) -> None:
-        atomic_write_json(self.out / "run.json", self.record())
+        atomic_write_json(self.out / layout.RUN_RECORD, self.record())
 
     def _frame(self, k: int) -> None:
         rec = self.sim.frame_health()
@@ -307,7 +303,7 @@ class Run:
                 if self.writer is not None:
                     self.writer.write_walls(sim.state)
                 self._frame(0)
-            elif self.writer is not None and not (self.out / "walls.vtu").exists():
+            elif self.writer is not None and not (self.out / layout.WALLS).exists():
                 self.writer.write_walls(sim.state)
             if self.progress:
                 self.progress.start(sim.t, sim.steps)
@@ -320,7 +316,7 @@ class Run:
         except Unstable as exc:
             self.status = "unstable"
             ids = exc.ids[:1000]
-            dump = self.out / "failure_dump.vtu"
+            dump = self.out / layout.FAILURE_DUMP
             # the ids the frames list (storage indices change with the cell order)
             pids = sim.state.id[sim.state.n_boundary + ids]
             self.failure = {"time": sim.t, "step": sim.steps + 1, "quantity": exc.quantity,

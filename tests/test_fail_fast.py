@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from sphsolid import simulation
-from sphsolid.cli import EXIT_UNSTABLE, main
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 from sphsolid.step import Pass
 
 SCENE = """
@@ -99,7 +100,7 @@ def test_bad_particle_stops_the_run_in_its_step(tmp_path, capsys, monkeypatch, h
                         lambda scene, asm: (poison,) + tuple(build(scene, asm)))
     rc = main(["run", str(p), "--out", str(out), "--quiet", "--threads", "1"])
     err = capsys.readouterr().err
-    assert rc == EXIT_UNSTABLE, err
+    assert rc == ExitCode.UNSTABLE, err
     assert poison.at_t is not None
 
     rec = json.loads((out / "run.json").read_text())

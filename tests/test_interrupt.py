@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from sphsolid.cli import EXIT_INTERRUPTED
+from sphsolid.errors import ExitCode
 from sphsolid.io import interrupt
 
 from _signals import after, stop_process
@@ -68,7 +68,7 @@ def test_a_stop_while_the_handlers_are_restored_still_exits_130(monkeypatch, cap
         raise KeyboardInterrupt
 
     monkeypatch.setattr(interrupt, "handled", late_stop)
-    assert cli.main(["keys"]) == EXIT_INTERRUPTED
+    assert cli.main(["keys"]) == ExitCode.INTERRUPTED
     err = capsys.readouterr().err
     assert err.strip().splitlines() == ["sphsolid: error: interrupted"]
 
@@ -110,7 +110,7 @@ def test_stopped_during_start_up(tmp_path, sig):
            str(out), "--threads", "1", "--quiet", "--set", "simulation.end_time=0.1"]
     res = stop_process(cmd, sig, after(0.8))
     err = res.err
-    assert res.returncode == EXIT_INTERRUPTED, err
+    assert res.returncode == ExitCode.INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1, err
 

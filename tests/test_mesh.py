@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from sphsolid.cli import EXIT_OK, EXIT_SCENE, main
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 from sphsolid.kernels import CUBIC, w
 from sphsolid.surface.field import colour_field, iso_surface
 from sphsolid.surface.skin import Skin
@@ -290,7 +291,7 @@ def run_mesh(capsys, *argv):
 def test_mesh_command_writes_separate_closed_meshes(tmp_path, capsys):
     out = make_run(tmp_path)
     rc, _, err = run_mesh(capsys, out)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     meshes = out / "meshes"
     for k in (0, 1):
         for name in ("water", "duck"):
@@ -310,7 +311,7 @@ def test_mesh_command_writes_separate_closed_meshes(tmp_path, capsys):
 
 def test_files_read_back_with_the_same_counts(tmp_path, capsys):
     out = make_run(tmp_path)
-    assert run_mesh(capsys, out, "--frames", "0")[0] == EXIT_OK
+    assert run_mesh(capsys, out, "--frames", "0")[0] == ExitCode.OK
     import json
 
     rec = json.loads((out / "meshes" / "frame_00000.json").read_text())
@@ -335,7 +336,7 @@ def test_skinned_duck_is_the_source_mesh_carried_rigidly(tmp_path, capsys):
 
     shift, angle = np.array([0.01, -0.005, 0.02]), 0.3
     out = make_run(tmp_path, shift=shift, angle=angle)
-    assert run_mesh(capsys, out)[0] == EXIT_OK
+    assert run_mesh(capsys, out)[0] == ExitCode.OK
     v, _ = load_closed_mesh(DUCK, 1.0, (-0.02, 0.0, 0.08))
     at_rest = trimesh.load(out / "meshes" / "duck_00000.ply", process=False)
     assert np.abs(at_rest.vertices - v).max() < 1e-6  # float32 in the file
@@ -351,28 +352,28 @@ def test_skinned_duck_is_the_source_mesh_carried_rigidly(tmp_path, capsys):
 
 def test_field_solids_and_resume(tmp_path, capsys):
     out = make_run(tmp_path)
-    assert run_mesh(capsys, out, "--solids", "field")[0] == EXIT_OK
+    assert run_mesh(capsys, out, "--solids", "field")[0] == ExitCode.OK
     duck = trimesh.load(out / "meshes" / "duck_00000.ply", process=False)
     assert duck.is_watertight and duck.volume > 0
     ply = out / "meshes" / "water_00000.ply"
     before = ply.stat().st_mtime_ns
     rc, _, err = run_mesh(capsys, out, "--solids", "field")
-    assert rc == EXIT_OK and ply.stat().st_mtime_ns == before  # done frames are skipped
+    assert rc == ExitCode.OK and ply.stat().st_mtime_ns == before  # done frames are skipped
     rc = main(["mesh", str(out), "--solids", "field", "--jobs", "1"])
     assert "0 frames meshed, 2 already meshed" in capsys.readouterr().err
-    assert run_mesh(capsys, out, "--solids", "field", "--force")[0] == EXIT_OK
+    assert run_mesh(capsys, out, "--solids", "field", "--force")[0] == ExitCode.OK
     assert ply.stat().st_mtime_ns != before
     before = ply.stat().st_mtime_ns
-    assert run_mesh(capsys, out, "--iso", "0.5", "--frames", "1:")[0] == EXIT_OK
+    assert run_mesh(capsys, out, "--iso", "0.5", "--frames", "1:")[0] == ExitCode.OK
     assert ply.stat().st_mtime_ns == before  # frame 0 untouched; frame 1 had other settings
 
 
 def test_mesh_input_errors(tmp_path, capsys):
     rc, _, err = run_mesh(capsys, tmp_path / "nothing")
-    assert rc == EXIT_SCENE and "scene.toml" in err and len(err.strip().splitlines()) == 1
+    assert rc == ExitCode.SCENE and "scene.toml" in err and len(err.strip().splitlines()) == 1
     out = make_run(tmp_path)
     rc, _, err = run_mesh(capsys, out, "--frames", "5:9")
-    assert rc == EXIT_SCENE and "no frame" in err
+    assert rc == ExitCode.SCENE and "no frame" in err
 
 
 
@@ -396,7 +397,7 @@ def test_an_unreadable_frame_is_an_input_error_naming_it(tmp_path, capsys, jobs)
         f1.write_bytes(data)
         rc = main(["mesh", str(out), "--jobs", jobs, "--quiet", "--force"])
         cap = capsys.readouterr()
-        assert rc == EXIT_SCENE, (what, cap.err)
+        assert rc == ExitCode.SCENE, (what, cap.err)
         lines = cap.err.strip().splitlines()
         assert len(lines) == 1 and "frame_00001.vtu" in lines[0], (what, cap.err)
         assert "Traceback" not in cap.err + cap.out
@@ -411,9 +412,9 @@ def test_parallel_jobs_write_the_same_files(tmp_path, capsys):
     one process meshing both frames."""
     a = make_run(tmp_path / "a")
     b = make_run(tmp_path / "b")
-    assert run_mesh(capsys, a)[0] == EXIT_OK
+    assert run_mesh(capsys, a)[0] == ExitCode.OK
     rc = main(["mesh", str(b), "--jobs", "2", "--quiet"])
-    assert rc == EXIT_OK, capsys.readouterr().err
+    assert rc == ExitCode.OK, capsys.readouterr().err
     for k in (0, 1):
         for name in ("water", "duck"):
             fa = (a / "meshes" / f"{name}_{k:05d}.ply").read_bytes()
@@ -429,7 +430,7 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     import signal
 
     from _signals import stop_process
-    from sphsolid.cli import EXIT_INTERRUPTED
+    from sphsolid.errors import ExitCode
     from sphsolid.io.frames import FrameWriter
 
     src = make_run(tmp_path)
@@ -457,7 +458,7 @@ def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
 
     res = stop_process(cmd, signal.SIGINT, two_meshes, group=True, poll=0.02)
     err, waited, at_signal = res.err, res.waited, res.at_signal
-    assert res.returncode == EXIT_INTERRUPTED, err
+    assert res.returncode == ExitCode.INTERRUPTED, err
     assert "interrupted" in err and "Traceback" not in err and "Exception" not in err
     assert waited < 5.0, f"took {waited:.1f} s to stop"  # measured 0.2 s
     left = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout
@@ -482,7 +483,7 @@ def test_in_process_meshing_keeps_ctrl_c(tmp_path):
 
     before = signal.getsignal(signal.SIGINT)
     out = make_run(tmp_path / "in_process")
-    assert main(["mesh", str(out), "--jobs", "1", "--quiet"]) == EXIT_OK
+    assert main(["mesh", str(out), "--jobs", "1", "--quiet"]) == ExitCode.OK
     assert signal.getsignal(signal.SIGINT) is before
 
 
@@ -495,7 +496,7 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     import meshio
 
     out = make_run(tmp_path)
-    assert run_mesh(capsys, out)[0] == EXIT_OK
+    assert run_mesh(capsys, out)[0] == ExitCode.OK
     duck1 = (out / "meshes" / "duck_00001.ply").read_bytes()
     water0 = (out / "meshes" / "water_00000.ply").stat().st_mtime_ns
     # frame 1 written again with the duck 3 cm higher, as a new run would write it
@@ -509,7 +510,7 @@ def test_a_frame_written_again_is_meshed_again(tmp_path, capsys):
     meshio.write(f1, m)
     rc = main(["mesh", str(out), "--jobs", "1"])
     err = capsys.readouterr().err
-    assert rc == EXIT_OK and "1 frame meshed, 1 already meshed" in err, err
+    assert rc == ExitCode.OK and "1 frame meshed, 1 already meshed" in err, err
     assert (out / "meshes" / "duck_00001.ply").read_bytes() != duck1
     assert (out / "meshes" / "water_00000.ply").stat().st_mtime_ns == water0
     rec = json.loads((out / "meshes" / "frame_00001.json").read_text())
@@ -527,7 +528,7 @@ def test_a_meshing_stopped_between_its_files_leaves_the_frame_unmeshed(tmp_path,
     from sphsolid.surface.meshing import RunOutput, Settings, frame_is_meshed, mesh_frame
 
     out = make_run(tmp_path)
-    assert run_mesh(capsys, out)[0] == EXIT_OK
+    assert run_mesh(capsys, out)[0] == ExitCode.OK
     run = RunOutput(out)
     assert frame_is_meshed(run, 1, Settings())
     real = meshing.write_pov_inc
@@ -543,7 +544,7 @@ def test_a_meshing_stopped_between_its_files_leaves_the_frame_unmeshed(tmp_path,
     assert not frame_is_meshed(RunOutput(out), 1, None)
     rc = main(["mesh", str(out), "--frames", "1", "--jobs", "1"])
     err = capsys.readouterr().err
-    assert rc == EXIT_OK and "1 frame meshed, 0 already meshed" in err, err
+    assert rc == ExitCode.OK and "1 frame meshed, 0 already meshed" in err, err
 
 
 
@@ -625,18 +626,18 @@ def test_a_mesh_file_edited_after_the_run_is_refused(tmp_path, capsys):
         [physics.elasticity]
     """), encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["run", str(scene), "--out", str(out), "--quiet", "--threads", "1"]) == EXIT_OK
+    assert main(["run", str(scene), "--out", str(out), "--quiet", "--threads", "1"]) == ExitCode.OK
     import hashlib
 
     rec = json.loads((out / "run.json").read_text())["mesh_files"]["cube"]
     assert rec["sha256"] == hashlib.sha256(cube.read_bytes()).hexdigest()
-    assert run_mesh(capsys, out, "--frames", "0")[0] == EXIT_OK
+    assert run_mesh(capsys, out, "--frames", "0")[0] == ExitCode.OK
     cube.write_text(cube.read_text().replace("0.06", "0.09"), encoding="utf-8")
     rc, _, err = run_mesh(capsys, out, "--frames", "1")
-    assert rc == EXIT_SCENE and "cube.obj" in err and "--solids field" in err, err
+    assert rc == ExitCode.SCENE and "cube.obj" in err and "--solids field" in err, err
     assert len(err.strip().splitlines()) == 1
     rc, _, err = run_mesh(capsys, out, "--frames", "1", "--solids", "field")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
 
 
 def test_mesh_a_folder_of_runs(tmp_path, capsys):
@@ -650,13 +651,13 @@ def test_mesh_a_folder_of_runs(tmp_path, capsys):
     for src, dst in ((a, parent / "run_a"), (b, parent / "run_b")):
         shutil.move(str(src), str(dst))
     rc, _, err = run_mesh(capsys, parent)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     for name in ("run_a", "run_b"):
         assert (parent / name / "meshes" / "water_00001.ply").is_file()
     empty = tmp_path / "empty"
     empty.mkdir()
     rc, _, err = run_mesh(capsys, empty)
-    assert rc == EXIT_SCENE and "holds no run" in err
+    assert rc == ExitCode.SCENE and "holds no run" in err
 
 
 def test_mesh_removes_the_temporary_files_a_killed_run_left(tmp_path, capsys):
@@ -668,7 +669,7 @@ def test_mesh_removes_the_temporary_files_a_killed_run_left(tmp_path, capsys):
     stale = [".water_00001.ab3d_5gh.ply", ".frame_00000.k2j9zqa1.json"]
     for name in stale + [".keep", "notes.txt"]:
         (meshes / name).write_text("x")
-    assert run_mesh(capsys, out)[0] == EXIT_OK
+    assert run_mesh(capsys, out)[0] == ExitCode.OK
     left = {p.name for p in meshes.iterdir()}
     assert not left & set(stale)
     assert {".keep", "notes.txt"} <= left

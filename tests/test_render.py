@@ -13,7 +13,8 @@ import shutil
 import numba
 import pytest
 
-from sphsolid.cli import EXIT_OK, EXIT_TOOL, main
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 from test_mesh import make_run
 
 
@@ -29,7 +30,7 @@ def test_scene_frames_the_container_and_includes_the_meshes(tmp_path, capsys):
     from sphsolid.surface.povray import camera, pov_scene
 
     out = make_run(tmp_path)
-    assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == EXIT_OK
+    assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == ExitCode.OK
     run = RunOutput(out)
     text = pov_scene(run, 0, frame_record(run, 0), 64, 48)
     assert '#include "meshes/water_00000.inc"' in text
@@ -68,7 +69,7 @@ def test_tiny_frame_renders_to_a_png(tmp_path, capsys):
     rc = main(["render", str(out), "--frames", "1", "--width", "64", "--height", "48",
                "--jobs", "1", "--quiet"])
     err = capsys.readouterr().err
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     png = out / "render" / "frame_00001.png"
     assert png.stat().st_size > 100
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -76,7 +77,7 @@ def test_tiny_frame_renders_to_a_png(tmp_path, capsys):
     assert not (out / "render" / "frame_00000.png").exists()
     before = png.stat().st_mtime_ns
     assert main(["render", str(out), "--frames", "1", "--width", "64", "--height", "48",
-                 "--jobs", "1", "--quiet"]) == EXIT_OK
+                 "--jobs", "1", "--quiet"]) == ExitCode.OK
     assert png.stat().st_mtime_ns == before  # done: skipped
 
 
@@ -100,7 +101,7 @@ def test_a_picture_is_redone_for_new_particles_or_new_picture_settings(tmp_path,
     def render(*extra):
         rc = main(["render", str(out), "--frames", "1", "--width", "64", "--height", "48",
                    "--jobs", "1", "--quiet", *extra])
-        assert rc == EXIT_OK, capsys.readouterr().err
+        assert rc == ExitCode.OK, capsys.readouterr().err
         return png.read_bytes()
 
     first = render()
@@ -135,7 +136,7 @@ def test_render_without_povray_exits_with_the_tool_code(tmp_path, capsys, monkey
     monkeypatch.setenv("PATH", str(empty))
     rc = main(["render", str(out)])
     err = capsys.readouterr().err
-    assert rc == EXIT_TOOL == 7
+    assert rc == ExitCode.TOOL == 7
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "POV-Ray" in lines[0] and "apt-get install -y povray" in lines[0]
     assert "Traceback" not in err
@@ -155,5 +156,5 @@ def test_video_without_ffmpeg_exits_with_the_tool_code(tmp_path, capsys, monkeyp
     monkeypatch.setenv("PATH", str(only))
     rc = main(["render", str(out), "--video"])
     err = capsys.readouterr().err
-    assert rc == EXIT_TOOL
+    assert rc == ExitCode.TOOL
     assert len(err.strip().splitlines()) == 1 and "ffmpeg" in err

@@ -24,8 +24,9 @@ import numba
 import numpy as np
 import pytest
 
-from sphsolid import cli, simulation
-from sphsolid.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_RESUME, main
+from sphsolid import simulation
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 
 from _signals import stop_process
 
@@ -113,7 +114,7 @@ def reference(scene_path, tmp_path_factory):
         rc = main(["run", str(scene_path), "--out", str(out), "--quiet", "--threads", "1"])
     finally:
         numba.set_num_threads(n)
-    assert rc == EXIT_OK
+    assert rc == ExitCode.OK
     return out
 
 
@@ -161,18 +162,18 @@ def test_shorter_end_time_then_resume_equals_one_run(scene_path, reference, tmp_
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--set", "simulation.end_time=0.16")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert len(list((out / "particles").glob("*.vtu"))) == 9
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     rec = assert_same_run(reference, out)
     assert [r["frame"] for r in rec["resumed"]] == [8]
     # resuming a finished run once more does nothing and changes nothing
     before = frame(out, N_FRAMES - 1).points
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert np.array_equal(frame(out, N_FRAMES - 1).points, before)
 
 
@@ -190,14 +191,14 @@ def test_ctrl_c_between_frames_then_resume(scene_path, reference, tmp_path, caps
 
     monkeypatch.setattr(simulation.Simulation, "step", interrupting)
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_INTERRUPTED, err
+    assert rc == ExitCode.INTERRUPTED, err
     assert "interrupted" in err
     rec = json.loads((out / "run.json").read_text())
     assert rec["status"] == "interrupted" and 0 < len(rec["frames"]) < N_FRAMES
     monkeypatch.setattr(simulation.Simulation, "step", step)
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert_same_run(reference, out)
 
 
@@ -214,7 +215,7 @@ def test_killed_process_then_resume(scene_path, reference, tmp_path, sig):
     res = stop_process(cmd, sig, three_frames, exit_timeout=60)
     err = res.err
     if sig == signal.SIGTERM:
-        assert res.returncode == EXIT_INTERRUPTED, err
+        assert res.returncode == ExitCode.INTERRUPTED, err
         assert "interrupted at t = " in err and "Traceback" not in err
     else:
         assert res.returncode == -signal.SIGKILL
@@ -226,7 +227,7 @@ def test_killed_process_then_resume(scene_path, reference, tmp_path, sig):
         assert len(frame(out, k).points) > 0
     proc = subprocess.run(cmd + ["--resume"], capture_output=True, text=True,
                           env=dict(os.environ, PYTHONWARNINGS="ignore"), timeout=300)
-    assert proc.returncode == EXIT_OK, proc.stderr
+    assert proc.returncode == ExitCode.OK, proc.stderr
     rec = assert_same_run(reference, out)
     # the checkpoint may be one frame behind the PVD (stopped between the two writes)
     assert len(rec["resumed"]) == 1 and rec["resumed"][0]["frame"] >= kept - 2
@@ -235,7 +236,7 @@ def test_killed_process_then_resume(scene_path, reference, tmp_path, sig):
 # --------------------------------------------------------------------------- refusals
 def assert_refused(capsys, argv, *fragments):
     rc, err = run_cli(capsys, *argv)
-    assert rc == EXIT_RESUME, err
+    assert rc == ExitCode.RESUME, err
     assert err.count("\n") == 1 and err.startswith("sphsolid: error: "), err
     assert "Traceback" not in err
     for f in fragments:
@@ -249,7 +250,7 @@ def short_run(scene_path, tmp_path, capsys):
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--set", "simulation.end_time=0.04")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     return out
 
 
@@ -311,7 +312,7 @@ def test_checkpoint_off_the_frame_schedule_is_refused(scene_path, tmp_path, caps
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--set", "simulation.end_time=0.03")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert_refused(capsys, ["run", scene_path, "--out", out, "--quiet", "--resume"],
                    "not a whole number of frames")
 
@@ -320,14 +321,14 @@ def test_resume_into_an_empty_folder_starts_a_run(scene_path, tmp_path, capsys):
     out = tmp_path / "fresh"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume", "--set", "simulation.end_time=0.02")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert len(list((out / "particles").glob("*.vtu"))) == 2
 
 
 def test_resume_and_overwrite_exclude_each_other(scene_path, tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["run", str(scene_path), "--out", str(tmp_path), "--resume", "--overwrite"])
-    assert exc.value.code == cli.EXIT_USAGE
+    assert exc.value.code == ExitCode.USAGE
 
 
 def test_a_run_stopped_in_frame_0_resumes_as_a_fresh_run(scene_path, reference, tmp_path,
@@ -347,18 +348,18 @@ def test_a_run_stopped_in_frame_0_resumes_as_a_fresh_run(scene_path, reference, 
     out = tmp_path / "out"
     monkeypatch.setattr(checkpoint, "write", stop)
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_INTERRUPTED, err
+    assert rc == ExitCode.INTERRUPTED, err
     assert (out / "particles" / "frame_00000.vtu").is_file()
     assert not (out / checkpoint.NAME).exists()
     monkeypatch.setattr(checkpoint, "write", real)
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert_same_run(reference, out)
     (out / checkpoint.NAME).unlink()
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                       "--resume")
-    assert rc == EXIT_RESUME and "no checkpoint.npz" in err, err
+    assert rc == ExitCode.RESUME and "no checkpoint.npz" in err, err
 
 
 def test_a_frame_is_counted_once_its_file_is_written(scene_path, tmp_path, capsys,
@@ -377,7 +378,7 @@ def test_a_frame_is_counted_once_its_file_is_written(scene_path, tmp_path, capsy
     monkeypatch.setattr(FrameWriter, "write", write)
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_INTERRUPTED and "3 finished frames kept" in err, err
+    assert rc == ExitCode.INTERRUPTED and "3 finished frames kept" in err, err
     rec = json.loads((out / "run.json").read_text())
     assert rec["status"] == "interrupted" and [f["frame"] for f in rec["frames"]] == [0, 1, 2]
 
@@ -388,8 +389,8 @@ def test_resuming_with_a_frame_deleted_says_so(scene_path, tmp_path, capsys):
     out = tmp_path / "out"
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--threads", "1", "--set",
                       "simulation.end_time=0.1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     (out / "particles" / "frame_00001.vtu").unlink()
     rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--threads", "1", "--resume")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert "note: frame 1 of" in err and "is missing" in err, err

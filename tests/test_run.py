@@ -22,7 +22,8 @@ import numpy as np
 import pytest
 
 from sphsolid.assemble import assemble
-from sphsolid.cli import EXIT_OK, EXIT_UNSTABLE, main
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation, frame_times
 from sphsolid.step import Pass, build_passes
@@ -127,7 +128,7 @@ def test_every_scene_runs(path, tmp_path, capsys):
     for ov in overrides:
         argv += ["--set", ov]
     rc, _, err = run_cli(capsys, *argv)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     files, meshes = read_frames(out)
     assert [f.name for f in files] == [f"frame_{k:05d}.vtu" for k in range(3)]
     for m in meshes:
@@ -187,7 +188,7 @@ def test_output_folder(tmp_path, capsys):
     scene_path = write_scene(tmp_path, SMALL)
     out = tmp_path / "out"
     rc, _, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     fps = 100.0
     n_frames = len(frame_times(0.03, fps))
     assert n_frames == 4
@@ -253,7 +254,7 @@ def test_output_folder(tmp_path, capsys):
     out2 = tmp_path / "again"
     rc, _, err = run_cli(capsys, "run", out / "scene.toml", "--out", out2, "--quiet",
                          "--threads", "1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     files2, meshes2 = read_frames(out2)
     assert [f.name for f in files2] == [f.name for f in files]
     for a, b in zip(meshes, meshes2):
@@ -268,7 +269,7 @@ def test_overrides_are_in_the_written_scene(tmp_path, capsys):
     out = tmp_path / "out"
     rc, _, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
                          "--set", "simulation.end_time=0.01")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     written = load_scene(out / "scene.toml")
     assert written.simulation.end_time == 0.01
     assert written == load_scene(scene_path, ["simulation.end_time=0.01"])
@@ -294,7 +295,7 @@ def test_only_named_effects_run(tmp_path, capsys):
     p = write_scene(tmp_path, no_visc, "novisc.toml")
     rc, _, err = run_cli(capsys, "run", p, "--out", out, "--quiet", "--threads", "1",
                          "--set", "simulation.end_time=0.01")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     rec = json.loads((out / "run.json").read_text())
     assert rec["passes"] == names
     assert list(rec["seconds_per_pass"]) == names
@@ -364,7 +365,7 @@ def test_unstable_run_fails_fast(tmp_path, capsys):
     p = write_scene(tmp_path, FALL)
     out = tmp_path / "out"
     rc, _, err = run_cli(capsys, "run", p, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_UNSTABLE, err
+    assert rc == ExitCode.UNSTABLE, err
     h, c, cfl, dt_min, g = 0.04, 10.0, 0.4, 1.2e-3, 9.81
     t_pred = (cfl * h / dt_min - c) / g
 

@@ -1,6 +1,6 @@
 """Bad scene input through the command line: exit codes and one-line messages.
 
-Every invalid scene must give exit code 3 (EXIT_SCENE) and one line on stderr that names
+Every invalid scene must give exit code 3 (ExitCode.SCENE) and one line on stderr that names
 the scene file and the key at fault, with no traceback. The runs are in-process through
 ``sphsolid.cli.main`` (captured with capsys), plus one real subprocess.
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 import numba
 import pytest
 
-from sphsolid import cli
-from sphsolid.cli import EXIT_OK, EXIT_OUTPUT, EXIT_SCENE, main
+from sphsolid.cli import main
+from sphsolid.errors import ExitCode
 
 MATERIAL = """
 [[materials]]
@@ -78,7 +78,7 @@ def run_cli(capsys, *argv):
 def assert_scene_error(capsys, path, key, *fragments, argv=()):
     """validate -> exit 3, one stderr line naming the file and ``key``; returns the line."""
     rc, out, err = run_cli(capsys, "validate", path, *argv)
-    assert rc == EXIT_SCENE, (rc, out, err)
+    assert rc == ExitCode.SCENE, (rc, out, err)
     assert err.endswith("\n") and err.count("\n") == 1, f"not one line: {err!r}"
     line = err.rstrip("\n")
     assert line.startswith("sphsolid: error: "), line
@@ -96,7 +96,7 @@ def assert_scene_error(capsys, path, key, *fragments, argv=()):
 def test_valid_scene_validates(write, capsys):
     path = write(scene_text())
     rc, out, err = run_cli(capsys, "validate", path)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert err == ""
     assert f"{path}: valid" in out
     assert re.search(r"speed of sound\s+c = [0-9.]+ m/s", out), out
@@ -112,10 +112,10 @@ def _moving_count(out):
 def test_set_particle_spacing_changes_count(write, capsys):
     path = write(scene_text())
     rc, out, _ = run_cli(capsys, "validate", path)
-    assert rc == EXIT_OK
+    assert rc == ExitCode.OK
     n_coarse = _moving_count(out)
     rc, out, _ = run_cli(capsys, "validate", path, "--set", "simulation.particle_spacing=0.01")
-    assert rc == EXIT_OK
+    assert rc == ExitCode.OK
     n_fine = _moving_count(out)
     assert "d = 0.01 m" in out
     # a 0.06 m cube: 3^3 sites at d = 0.02, 6^3 at d = 0.01
@@ -124,7 +124,7 @@ def test_set_particle_spacing_changes_count(write, capsys):
 
 def test_keys_lists_particle_spacing(capsys):
     rc, out, err = run_cli(capsys, "keys")
-    assert rc == EXIT_OK and err == ""
+    assert rc == ExitCode.OK and err == ""
     lines = out.splitlines()
     assert any(l.startswith("simulation.particle_spacing [m]") for l in lines), out
     assert any(l.startswith("materials[].density [kg/m^3]") for l in lines), out
@@ -133,7 +133,7 @@ def test_keys_lists_particle_spacing(capsys):
 def test_usage_error_exits_2(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["frobnicate"])
-    assert exc.value.code == cli.EXIT_USAGE
+    assert exc.value.code == ExitCode.USAGE
 
 
 @pytest.mark.parametrize("argv", [
@@ -158,7 +158,7 @@ def test_bad_option_values_are_usage_errors(argv, capsys):
     without KEY=VALUE still gave exit 3 until session 13."""
     with pytest.raises(SystemExit) as exc:
         main(argv)
-    assert exc.value.code == cli.EXIT_USAGE
+    assert exc.value.code == ExitCode.USAGE
     err = capsys.readouterr().err
     assert f"argument {argv[2]}" in err and "Traceback" not in err, err
 
@@ -234,7 +234,7 @@ def test_broken_toml(write, capsys):
 def test_missing_scene_file(tmp_path, capsys):
     path = tmp_path / "absent.toml"
     rc, _, err = run_cli(capsys, "validate", path)
-    assert rc == EXIT_SCENE
+    assert rc == ExitCode.SCENE
     assert err.count("\n") == 1 and str(path) in err and "no such scene file" in err
 
 
@@ -284,7 +284,7 @@ def test_set_without_equals(write, capsys):
     path = write(scene_text())
     with pytest.raises(SystemExit) as exc:
         main(["validate", str(path), "--set", "simulation.fps"])
-    assert exc.value.code == cli.EXIT_USAGE
+    assert exc.value.code == ExitCode.USAGE
     assert "expected KEY=VALUE" in capsys.readouterr().err
     with pytest.raises(SceneError, match=r"--set simulation\.fps.*key=value"):
         load_scene(path, ["simulation.fps"])
@@ -319,7 +319,7 @@ def test_valid_mesh_body_validates(write, capsys):
     write(cube_obj(0.06, 0.0), "cube.obj")
     path = write(scene_text(bodies=mesh_body("cube.obj")))
     rc, out, err = run_cli(capsys, "validate", path)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert _moving_count(out) == 27
 
 
@@ -384,7 +384,7 @@ def test_touching_bodies_are_fine(write, capsys):
     """)
     path = write(scene_text(bodies=BODY + second))
     rc, _, err = run_cli(capsys, "validate", path)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
 
 
 def test_body_outside_container(write, capsys):
@@ -400,7 +400,7 @@ def test_subprocess_validate_no_traceback(write):
     proc = subprocess.run([sys.executable, "-m", "sphsolid", "validate", str(path)],
                           capture_output=True, text=True, timeout=120,
                           env=dict(os.environ, PYTHONWARNINGS="ignore"))
-    assert proc.returncode == EXIT_SCENE, proc.stderr
+    assert proc.returncode == ExitCode.SCENE, proc.stderr
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1, proc.stderr
@@ -425,7 +425,7 @@ def test_out_that_is_a_file(write, tmp_path, capsys, restore_threads):
     out.write_text("mine")
     for extra in ((), ("--resume",), ("--overwrite",)):
         rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", *extra)
-        assert rc == EXIT_OUTPUT
+        assert rc == ExitCode.OUTPUT
         assert err.count("\n") == 1 and "is a file, not a folder" in err and str(out) in err
     assert out.read_text() == "mine"
 
@@ -434,14 +434,14 @@ def test_run_into_folder_holding_a_run(write, tmp_path, capsys, restore_threads)
     path = write(scene_text())
     out = tmp_path / "out"
     rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     run_json = out / "run.json"
     before = run_json.read_bytes()
     json.loads(before)  # a real run record
     stamp = run_json.stat().st_mtime_ns
 
     rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")
-    assert rc == EXIT_OUTPUT
+    assert rc == ExitCode.OUTPUT
     assert err.count("\n") == 1 and "already holds a run" in err and str(out) in err
     assert "Traceback" not in err
     assert run_json.read_bytes() == before
@@ -461,23 +461,23 @@ def test_run_into_a_folder_holding_the_user_s_files(write, tmp_path, capsys, res
     own.write_text(scene_text() + "# my notes\n", encoding="utf-8")
     (out / "walls.vtu").write_text("mine")
     rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet")
-    assert rc == EXIT_OUTPUT and err.count("\n") == 1, err
+    assert rc == ExitCode.OUTPUT and err.count("\n") == 1, err
     assert "not a run folder" in err and "scene.toml" in err and "walls.vtu" in err
     for extra in ((), ("--overwrite",)):
         rc, _, err = run_cli(capsys, "run", own, "--out", out, "--quiet", *extra)
-        assert rc == EXIT_OUTPUT and "scene being run" in err, err
+        assert rc == ExitCode.OUTPUT and "scene being run" in err, err
     assert own.read_text(encoding="utf-8").endswith("# my notes\n")
     assert (out / "walls.vtu").read_text() == "mine"
     rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet",
                          "--overwrite", "--threads", "1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert json.loads((out / "run.json").read_text())["status"] == "completed"
     # a folder that was not a run keeps its own meshes/ (only a run's are replaced)
     assert (out / "meshes" / "duck.obj").read_text() == "v 0 0 0\n"
     # a run's own resolved scene.toml may be run again in its folder
     rc, _, err = run_cli(capsys, "run", own, "--out", out, "--quiet", "--overwrite",
                          "--threads", "1")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
 
 
 def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, capsys,
@@ -487,7 +487,7 @@ def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, c
     the frames beyond its end)."""
     path = write(scene_text())
     out = tmp_path / "out"
-    assert run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")[0] == EXIT_OK
+    assert run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1")[0] == ExitCode.OK
     for folder, names in (("meshes", ("frame_00007.json", "water_00007.ply",
                                        ".duck_00007.ab12cd34.inc")),
                           ("render", ("frame_00007.png", "frame_00007.pov", "video.mp4"))):
@@ -497,7 +497,7 @@ def test_overwrite_replaces_the_run_s_meshes_and_pictures_too(write, tmp_path, c
     (out / "render" / "notes.txt").write_text("mine")  # not a name sphsolid writes: kept
     rc, _, err = run_cli(capsys, "run", path, "--out", out, "--quiet", "--threads", "1",
                          "--overwrite")
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert not (out / "meshes").exists()
     assert [p.name for p in (out / "render").iterdir()] == ["notes.txt"]
 
@@ -536,8 +536,8 @@ def test_a_run_s_files_are_readable_by_others(write, tmp_path, capsys, restore_t
         out = tmp_path / "out"
         rc, _, err = run_cli(capsys, "run", write(scene_text()), "--out", out, "--quiet",
                              "--threads", "1")
-        assert rc == EXIT_OK, err
-        assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == EXIT_OK
+        assert rc == ExitCode.OK, err
+        assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == ExitCode.OK
     finally:
         os.umask(old)
     files = [p for p in out.rglob("*") if p.is_file()]
@@ -583,13 +583,14 @@ def test_a_hold_region_that_holds_nothing_is_refused(write, capsys, lo, hi, key,
     text = scene_text(materials=SOLID.format(lo="[0.0, 0.0, 0.0]", hi="[0.04, 0.02, 0.02]"),
                       bodies="", pressure="")
     rc, out, err = run_cli(capsys, "validate", write(text))
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
     assert "4 particles" in out and "; 2 held" in out  # sites at x = 0.01 and 0.03 m
 
 
 def test_scene_too_large_for_memory_is_refused_before_allocating(tmp_path, capsys):
     """A spacing that would need far more memory than the machine has: exit 3, one line."""
     from sphsolid.cli import main
+    from sphsolid.errors import ExitCode
 
     p = tmp_path / "huge.toml"
     p.write_text(
@@ -658,7 +659,7 @@ def test_nozzle_in_a_wall_or_a_body_is_refused(write, capsys, nozzle, key, fragm
 ])
 def test_nozzles_that_place_particles_in_free_space_are_accepted(write, capsys, nozzle):
     rc, out, err = run_cli(capsys, "validate", write(scene_text(extra=nozzle)))
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
 
 
 def test_huge_mesh_is_refused_without_sampling_its_bounding_box(write, capsys):

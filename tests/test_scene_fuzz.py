@@ -33,6 +33,7 @@ from hypothesis import strategies as st
 
 from sphsolid import cli
 from sphsolid.assemble import assemble, estimate_particles
+from sphsolid.errors import ExitCode
 from sphsolid.scene import SceneError, load_scene
 
 FLUID = """
@@ -372,7 +373,7 @@ def check_one(path, sets, tally) -> None:
             return
         with contextlib.redirect_stdout(out):
             rc = cli.cmd_validate(SimpleNamespace(scene=path, set=sets))
-        assert rc == cli.EXIT_OK
+        assert rc == ExitCode.OK
         assert f"{path}: valid" in out.getvalue()
         tally["loaded and assembled"] += 1
     except SceneError as exc:
@@ -451,7 +452,7 @@ def test_sphsolid_validate_refuses_in_one_line(folder, base, edit, sets, key):
         argv += ["--set", s]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=120,
                           env=dict(os.environ, PYTHONWARNINGS="ignore"))
-    assert proc.returncode == cli.EXIT_SCENE, proc.stderr
+    assert proc.returncode == ExitCode.SCENE, proc.stderr
     assert "Traceback" not in proc.stderr and proc.stdout == ""
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"sphsolid: error: {path}: "), proc.stderr

@@ -23,8 +23,7 @@ FILE_MODE = 0o666 & ~_umask()
 def atomic_write(path, write_fn, suffix: str = "") -> None:
     """Call ``write_fn(tmp_path)`` to write a temporary file, then rename it to ``path``.
     The file gets :data:`FILE_MODE`, not the temporary file's private 0600, so that other
-    users (a viewer, a render farm) can read the frames: before (found in review, session
-    14), the run's own files were 0600 and only the meshes were made readable."""
+    users (a viewer, a render farm) can read every file of a run."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix,
@@ -41,6 +40,7 @@ def atomic_write(path, write_fn, suffix: str = "") -> None:
 
 
 def atomic_write_text(path, text: str) -> None:
+    """``text`` as UTF-8, atomically."""
     def write(tmp):
         with open(tmp, "w", encoding="utf-8") as fh:
             fh.write(text)
@@ -49,4 +49,5 @@ def atomic_write_text(path, text: str) -> None:
 
 
 def atomic_write_json(path, data) -> None:
+    """``data`` as JSON indented by 2, with a final newline, atomically."""
     atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False) + "\n")

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import layout
 from .files import atomic_write, atomic_write_text
 
 
@@ -39,17 +40,17 @@ def frame_fields(state) -> dict:
 class FrameWriter:
     def __init__(self, out_dir):
         self.out = Path(out_dir)
-        self.dir = self.out / "particles"
+        self.dir = self.out / layout.PARTICLES
         self.dir.mkdir(parents=True, exist_ok=True)
         self.times: list[tuple[int, float]] = []
 
     def frame_path(self, k: int) -> Path:
-        return self.dir / f"frame_{k:05d}.vtu"
+        return self.dir / layout.FRAME.format(k=k)
 
     def write_walls(self, state) -> None:
         nb = state.n_boundary
         if nb:
-            _write_vtu(self.out / "walls.vtu", state.x[:nb],
+            _write_vtu(self.out / layout.WALLS, state.x[:nb],
                        {"volume": state.volume[:nb].astype(np.float32)})
 
     def write(self, k: int, t: float, state, extra: dict | None = None) -> Path:
@@ -66,11 +67,12 @@ class FrameWriter:
 
     def _write_pvd(self) -> None:
         rows = "\n".join(
-            f'    <DataSet timestep="{t:.9g}" part="0" file="particles/frame_{k:05d}.vtu"/>'
+            f'    <DataSet timestep="{t:.9g}" part="0" '
+            f'file="{layout.PARTICLES}/{layout.FRAME.format(k=k)}"/>'
             for k, t in self.times)
         text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
                 f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
-        atomic_write_text(self.out / "particles.pvd", text)
+        atomic_write_text(self.out / layout.PVD, text)
 
 
 def write_dump(path, state, ids, reason: str) -> None:

@@ -13,6 +13,7 @@ import tomllib
 import typing
 from pathlib import Path
 
+from ..errors import InputError
 from . import schema
 from .schema import SHAPE_KEYS, Scene
 
@@ -23,7 +24,7 @@ def _one_line(text: str) -> str:
         c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
-class SceneError(Exception):
+class SceneError(InputError):
     """A scene that cannot be run; the message is one line for the user."""
 
     def __init__(self, file, key: str, message: str):

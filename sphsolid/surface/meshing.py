@@ -31,16 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
+from ..io import layout
+from ..io.files import atomic_write_json
 from .field import DEFAULT_GRID, DEFAULT_ISO, iso_surface
 from .skin import DEFAULT_SUPPORT, Skin
-from .writers import pov_identifier, write_json, write_obj, write_ply, write_pov_inc
+from .writers import pov_identifier, write_obj, write_ply, write_pov_inc
 
 SOLID_METHODS = ("skin", "field")
-FRAME_RE = re.compile(r"^frame_(\d+)\.vtu$")
-
-
-class InputError(Exception):
-    """The folder is not a usable run output (exit code 3)."""
 
 
 @dataclass(frozen=True)
@@ -76,7 +74,7 @@ class RunOutput:
         from ..scene import SceneError, load_scene
 
         self.out = Path(out)
-        scene_file = self.out / "scene.toml"
+        scene_file = self.out / layout.SCENE
         if not scene_file.is_file():
             raise InputError(f"{self.out} holds no run: {scene_file} is missing "
                              f"(write one with `sphsolid run SCENE --out {self.out}`)")
@@ -85,10 +83,10 @@ class RunOutput:
         except SceneError as exc:
             raise InputError(str(exc)) from None
         self.frames = {}
-        pdir = self.out / "particles"
+        pdir = self.out / layout.PARTICLES
         if pdir.is_dir():
             for p in pdir.iterdir():
-                m = FRAME_RE.match(p.name)
+                m = layout.FRAME_RE.match(p.name)
                 if m:
                     self.frames[int(m.group(1))] = p
         if not self.frames:
@@ -119,8 +117,8 @@ class RunOutput:
         # unique file names and POV-Ray identifiers (a fluid material named like a solid
         # body; "a-b" and "a_b" share an identifier; "Duck" and "duck" a file on a
         # case-blind file system): each name is checked against every name already taken,
-        # suffixes included (before, review session 14: a renamed "water" became "water_2"
-        # beside a body already named "water_2", and both wrote the same files)
+        # suffixes included, so that a renamed "water" does not become "water_2" beside a
+        # body already named "water_2" and write the same files
         taken: set[str] = set()
         for p in phases:
             name, n = p.name, 1
@@ -155,9 +153,9 @@ class RunOutput:
 
     def read_frame(self, k: int) -> dict:
         """Frame k's particles; a file that is not a readable frame (truncated, empty, not
-        VTU, a field missing) is an :class:`InputError` naming it. ``meshio.read`` would
-        end the process (``sys.exit(1)``, which took a pool worker down with it: found in
-        review, session 14), so the VTU reader is called directly."""
+        VTU, a field missing) is an :class:`InputError` naming it. ``meshio.read`` ends
+        the process on some such files (``sys.exit(1)``, which takes a pool worker down
+        with it), so the VTU reader is called directly."""
         import meshio
 
         path = self.frames[k]
@@ -198,7 +196,7 @@ class RunOutput:
             import meshio
 
             self._walls = (np.zeros((0, 3)), np.zeros(0))
-            path = self.out / "walls.vtu"
+            path = self.out / layout.WALLS
             if path.is_file():
                 try:
                     m = meshio.vtu.read(path)
@@ -210,13 +208,13 @@ class RunOutput:
         return self._walls
 
     def mesh_dir(self) -> Path:
-        return self.out / "meshes"
+        return self.out / layout.MESHES
 
     def record_path(self, k: int) -> Path:
-        return self.mesh_dir() / f"frame_{k:05d}.json"
+        return layout.mesh_record_path(self.out, k)
 
     def mesh_path(self, name: str, k: int, ext: str) -> Path:
-        return self.mesh_dir() / f"{name}_{k:05d}.{ext}"
+        return layout.mesh_path(self.out, name, k, ext)
 
 
 # Per-process caches (a worker meshes many frames of one run).
@@ -234,13 +232,13 @@ def open_run(out) -> RunOutput:
 
 def _check_mesh_file(run: RunOutput, body) -> None:
     """The body's mesh file must be the one the run sampled (``run.json``'s
-    ``mesh_files``; runs made before session 14 have no record and are not checked).
-    Before (found in review, session 14), an edited file was skinned onto the run's
-    particles: a duck scaled by 2 after the run came out twice the size."""
+    ``mesh_files``; a run without that record is not checked), so that an edited file
+    is not skinned onto the run's particles (a duck scaled by 2 after the run would come
+    out twice the size)."""
     from ..geometry.mesh import file_sha256
 
     try:
-        rec = json.loads((run.out / "run.json").read_text(encoding="utf-8"))
+        rec = json.loads((run.out / layout.RUN_RECORD).read_text(encoding="utf-8"))
         want = rec.get("mesh_files", {}).get(body.name, {}).get("sha256")
     except (OSError, ValueError, AttributeError):
         return
@@ -323,8 +321,8 @@ def source_stamp(run: RunOutput, k: int) -> dict:
     """What the meshes of frame k were made from: the particle file's name, size and
     modification time. A run written again (``sphsolid run --overwrite``, or a frame
     replaced by hand) changes it, so its frames are meshed again and rendered again (a
-    picture is current only for the mesh record it was made from); before, the old meshes were
-    kept as 'already meshed' (found in review, session 12)."""
+    picture is current only for the mesh record it was made from), not kept as 'already
+    meshed'."""
     st = Path(run.frames[k]).stat()
     return {"file": Path(run.frames[k]).name, "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
 
@@ -338,7 +336,7 @@ def frame_is_meshed(run: RunOutput, k: int, settings: Settings | None) -> bool:
     if rec.get("source") != source_stamp(run, k):
         return False
     return all(run.mesh_path(m["name"], k, ext).is_file()
-               for m in rec.get("meshes", ()) for ext in ("ply", "obj", "inc"))
+               for m in rec.get("meshes", ()) for ext in layout.MESH_EXTS)
 
 
 def mesh_frame(out, k: int, settings: Settings, force: bool = False,
@@ -354,7 +352,6 @@ def mesh_frame(out, k: int, settings: Settings, force: bool = False,
     frame = run.read_frame(k)
     # the record goes first and comes back last: a meshing stopped between its files
     # leaves the frame unmeshed, not recorded as meshed with a mix of old and new files
-    # (found in review, session 14)
     run.record_path(k).unlink(missing_ok=True)
     meshes = []
     for ph, method, mesh in phase_meshes(run, frame, settings):
@@ -369,8 +366,8 @@ def mesh_frame(out, k: int, settings: Settings, force: bool = False,
     present = {m["name"] for m in meshes}
     for ph in run.phases:  # files a previous meshing of this frame left for a phase now empty
         if ph.name not in present:
-            for ext in ("ply", "obj", "inc"):
+            for ext in layout.MESH_EXTS:
                 run.mesh_path(ph.name, k, ext).unlink(missing_ok=True)
-    write_json(run.record_path(k), {"frame": k, "settings": settings.as_dict(),
+    atomic_write_json(run.record_path(k), {"frame": k, "settings": settings.as_dict(),
                                            "source": source_stamp(run, k), "meshes": meshes})
     return {"frame": k, "skipped": False, "meshes": meshes}

@@ -33,7 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .writers import write_json, write_text
+from ..errors import ToolError
+from ..io import layout
+from ..io.files import atomic_write_json, atomic_write_text
 
 #: POV-Ray's binary and the Debian package that provides it
 POVRAY = "povray"
@@ -44,10 +46,6 @@ FFMPEG_PACKAGE = "ffmpeg"
 FLUID_TINTS = [(0.80, 0.92, 1.00), (0.95, 0.85, 0.70), (0.85, 1.00, 0.85), (1.0, 0.85, 0.9)]
 SOLID_COLOURS = [(1.00, 0.78, 0.05), (0.85, 0.20, 0.15), (0.20, 0.60, 0.25),
                  (0.25, 0.40, 0.85), (0.70, 0.35, 0.75), (0.95, 0.55, 0.15)]
-
-
-class ToolError(Exception):
-    """An external tool (POV-Ray, ffmpeg) is missing or failed (exit code 6)."""
 
 
 def missing_tool_message(binary: str, package: str) -> str:
@@ -156,7 +154,8 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
         lines += [f"box {{ {_pov(a)} {_pov(b)}\n  {glass} }}" for a, b in slabs]
     fluids = solids = 0
     for m in record.get("meshes", ()):
-        lines.append(f'#include "meshes/{m["name"]}_{k:05d}.inc"')
+        inc = layout.MESH.format(name=m["name"], k=k, ext="inc")
+        lines.append(f'#include "{layout.MESHES}/{inc}"')
         if m["kind"] == "fluid":
             r, g, b = FLUID_TINTS[fluids % len(FLUID_TINTS)]
             fluids += 1
@@ -184,10 +183,6 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def render_path(out, k: int, ext: str = "png") -> Path:
-    return Path(out) / "render" / f"frame_{k:05d}.{ext}"
-
-
 def _render_record(run, k: int, width: int, height: int, antialias: float):
     """What frame k's picture is made from: the picture settings and the frame's mesh
     record (its mesh settings and the particle file's stamp); None if it has no current
@@ -203,16 +198,15 @@ def _render_record(run, k: int, width: int, height: int, antialias: float):
 def render_is_current(run, k: int, width: int = 640, height: int = 480,
                       antialias: float = 0.3) -> bool:
     """Frame k's picture exists and was made at these picture settings from the frame's
-    current meshes (``render/frame_NNNNN.json`` holds what it was made from). Before
-    (found in review, session 14), a picture newer than the mesh record was current: a run
-    written again with ``--overwrite`` kept its old pictures until ``mesh`` had run, and a
-    new ``--width``/``--antialias`` changed nothing."""
-    png = render_path(run.out, k)
+    current meshes (``render/frame_NNNNN.json`` holds what it was made from), so that a
+    run written again with ``--overwrite``, or a new ``--width``/``--antialias``, makes
+    it again."""
+    png = layout.render_path(run.out, k)
     want = _render_record(run, k, width, height, antialias)
     if want is None or not png.is_file():
         return False
     try:
-        with open(render_path(run.out, k, "json"), encoding="utf-8") as fh:
+        with open(layout.render_path(run.out, k, "json"), encoding="utf-8") as fh:
             have = json.load(fh)
     except (OSError, ValueError):
         return False
@@ -226,16 +220,16 @@ def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: fl
     from .meshing import Settings, frame_record, mesh_frame, open_run
 
     run = open_run(out)
-    png = render_path(run.out, k)
+    png = layout.render_path(run.out, k)
     mesh_frame(run.out, k, Settings(), any_settings=True)
     record = frame_record(run, k)
     if not force and render_is_current(run, k, width, height, antialias):
         return {"frame": k, "skipped": True}
     made_from = _render_record(run, k, width, height, antialias)
-    stamp = render_path(run.out, k, "json")
+    stamp = layout.render_path(run.out, k, "json")
     stamp.unlink(missing_ok=True)  # a picture without its record is never current
-    pov = render_path(run.out, k, "pov")
-    write_text(pov, pov_scene(run, k, record, width, height))
+    pov = layout.render_path(run.out, k, "pov")
+    atomic_write_text(pov, pov_scene(run, k, record, width, height))
     binary = shutil.which(POVRAY)
     if binary is None:
         raise ToolError(missing_tool_message(POVRAY, POVRAY_PACKAGE))
@@ -254,7 +248,7 @@ def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: fl
         # POV-Ray's state file for continuing a trace (20 MB at 1600 x 1200), left when
         # the render is stopped
         tmp.with_suffix(".pov-state").unlink(missing_ok=True)
-    write_json(stamp, made_from)
+    atomic_write_json(stamp, made_from)
     return {"frame": k, "skipped": False}
 
 
@@ -263,11 +257,11 @@ def join_video(out, frames: list[int], fps: float) -> Path:
     binary = shutil.which(FFMPEG)
     if binary is None:
         raise ToolError(missing_tool_message(FFMPEG, FFMPEG_PACKAGE))
-    rdir = Path(out) / "render"
-    dst = rdir / "video.mp4"
-    tmp = rdir / ".video.part.mp4"
+    rdir = Path(out) / layout.RENDER
+    dst = rdir / layout.VIDEO
+    tmp = rdir / layout.VIDEO_PART
     cmd = [binary, "-y", "-loglevel", "error", "-framerate", f"{fps:g}",
-           "-start_number", str(frames[0]), "-i", str(rdir / "frame_%05d.png"),
+           "-start_number", str(frames[0]), "-i", str(rdir / layout.RENDER_FRAMES),
            "-frames:v", str(len(frames)), "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
            "-c:v", "libx264", "-pix_fmt", "yuv420p", str(tmp)]
     try:

@@ -16,24 +16,10 @@ counter-clockwise seen from outside and carry outward unit vertex normals.
 """
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
-from ..io.files import atomic_write
+from ..io.files import atomic_write, atomic_write_text
 from .field import SurfaceMesh
-
-
-def write_text(path, text: str) -> None:
-    def write(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-
-    atomic_write(path, write)
-
-
-def write_json(path, data) -> None:
-    write_text(path, json.dumps(data, indent=2) + "\n")
 
 
 def _rows(fmt: str, arr: np.ndarray) -> str:
@@ -43,6 +29,7 @@ def _rows(fmt: str, arr: np.ndarray) -> str:
     return (fmt * len(arr)) % tuple(arr.ravel().tolist())
 
 
+# PLY and OBJ are written here, not by trimesh's exporters: those are slower on a run's surfaces.
 def write_ply(path, mesh: SurfaceMesh, comment: str = "") -> None:
     nv, nf = len(mesh.vertices), len(mesh.faces)
     header = ("ply\nformat binary_little_endian 1.0\n"
@@ -74,7 +61,7 @@ def obj_text(mesh: SurfaceMesh, comment: str = "") -> str:
 
 
 def write_obj(path, mesh: SurfaceMesh, comment: str = "") -> None:
-    write_text(path, obj_text(mesh, comment))
+    atomic_write_text(path, obj_text(mesh, comment))
 
 
 def pov_identifier(name: str) -> str:
@@ -104,4 +91,4 @@ def pov_mesh2(mesh: SurfaceMesh, identifier: str, comment: str = "") -> str:
 
 
 def write_pov_inc(path, mesh: SurfaceMesh, identifier: str, comment: str = "") -> None:
-    write_text(path, pov_mesh2(mesh, identifier, comment))
+    atomic_write_text(path, pov_mesh2(mesh, identifier, comment))
