@@ -136,6 +136,35 @@ def test_usage_error_exits_2(capsys):
     assert exc.value.code == ExitCode.USAGE
 
 
+
+def test_the_readme_tables_every_exit_code_and_no_other():
+    """errors.ExitCode is the one table in code; the README's table lists the same codes."""
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    table = text.split("Exit codes:", 1)[1].split("\n\n", 2)[1]
+    codes = [int(m) for m in re.findall(r"^\| (\d+) \|", table, flags=re.M)]
+    assert codes == sorted(c.value for c in ExitCode), table
+
+
+def test_the_surface_commands_do_not_import_the_cli():
+    """mesh and render raise CommandErrors; they need nothing from cli (no import circle)."""
+    code = "import sys, sphsolid.surface.commands; print('sphsolid.cli' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, env=dict(os.environ, PYTHONWARNINGS="ignore"))
+    assert proc.returncode == 0 and proc.stdout.strip() == "False", proc.stderr
+
+
+def test_version_is_the_package_s():
+    """--version prints pyproject.toml's version (the one place it is written)."""
+    import tomllib
+
+    from sphsolid import __version__
+
+    with open(Path(__file__).resolve().parent.parent / "pyproject.toml", "rb") as fh:
+        assert __version__ == tomllib.load(fh)["project"]["version"]
+    proc = subprocess.run([sys.executable, "-m", "sphsolid", "--version"], capture_output=True,
+                          text=True, timeout=120, env=dict(os.environ, PYTHONWARNINGS="ignore"))
+    assert proc.returncode == 0 and proc.stdout.strip() == f"sphsolid {__version__}", proc
+
 @pytest.mark.parametrize("argv", [
     ["run", "scenes/duck_stream.toml", "--threads", "-4"],
     ["run", "scenes/duck_stream.toml", "--threads", "two"],

@@ -43,7 +43,6 @@ RENDER = "render"
 #: the PNGs as ffmpeg numbers them
 RENDER_FRAMES = "frame_%05d.png"
 VIDEO = "video.mp4"
-VIDEO_PART = ".video.part.mp4"
 #: what ``mesh`` and ``render`` write in a run's folder
 DERIVED = (MESHES, RENDER)
 #: the hidden temporary files of ``mesh`` and ``render``: ``io.files.atomic_write``'s
@@ -75,6 +74,13 @@ def mesh_path(out, name: str, k: int, ext: str) -> Path:
 def mesh_record_path(out, k: int) -> Path:
     """``OUT/meshes/frame_NNNNN.json``."""
     return Path(out) / MESHES / FRAME_FILE.format(k=k, ext="json")
+
+
+def part_path(path) -> Path:
+    """The hidden name ``.STEM.part.EXT`` beside ``path`` under which an external tool
+    (POV-Ray, ffmpeg) writes a file that is then renamed to ``path``."""
+    path = Path(path)
+    return path.with_name(f".{path.stem}.part{path.suffix}")
 
 
 def render_path(out, k: int, ext: str = "png") -> Path:

@@ -233,7 +233,7 @@ def render_frame(out, k: int, width: int = 640, height: int = 480, antialias: fl
     binary = shutil.which(POVRAY)
     if binary is None:
         raise ToolError(missing_tool_message(POVRAY, POVRAY_PACKAGE))
-    tmp = png.with_name(f".{png.stem}.part.png")
+    tmp = layout.part_path(png)
     cmd = [binary, f"+I{pov.relative_to(run.out)}", f"+O{tmp.relative_to(run.out)}", "+FN",
            f"+W{width}", f"+H{height}", "-D", "-P", f"+WT{max(1, threads)}", f"+L{run.out}"]
     cmd.append(f"+A{antialias:g}" if antialias > 0 else "-A")
@@ -259,7 +259,7 @@ def join_video(out, frames: list[int], fps: float) -> Path:
         raise ToolError(missing_tool_message(FFMPEG, FFMPEG_PACKAGE))
     rdir = Path(out) / layout.RENDER
     dst = rdir / layout.VIDEO
-    tmp = rdir / layout.VIDEO_PART
+    tmp = layout.part_path(dst)
     cmd = [binary, "-y", "-loglevel", "error", "-framerate", f"{fps:g}",
            "-start_number", str(frames[0]), "-i", str(rdir / layout.RENDER_FRAMES),
            "-frames:v", str(len(frames)), "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
