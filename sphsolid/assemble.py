@@ -116,9 +116,9 @@ def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float, up):
 
 def _check_nozzles(file, emitters, lo, hi, d: float, positions) -> None:
     """Refuse a nozzle whose particles would start in a wall, leave the container or start
-    inside a body (found in review, session 14: only the nozzle's centre was checked, so a
-    disc reaching into a wall passed ``validate`` and ``run`` stopped as unstable at its
-    first step, and a nozzle inside a body injected particles into it).
+    inside a body. Every particle is checked, not only the nozzle's centre: a disc
+    reaching into a wall would pass ``validate`` and make ``run`` unstable at its first
+    step, and a nozzle inside a body would inject particles into it.
 
     * Every particle of the disc, and of the layer one spacing ahead of it along the
       direction, must lie at least d/2 inside every face of the container, as a body's
@@ -313,11 +313,11 @@ def assemble(scene, file="") -> Assembly:
     emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0)
                 for k, e in enumerate(scene.emitters)]
     _check_nozzles(file, emitters, lo, hi, d, positions)
-    for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too (review:
-        # an emitter-only fluid's viscosity was left out of the viscous time-step limit)
+    for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too, so an
+        # emitter-only fluid's viscosity counts in the viscous time-step limit
         present[e.material] = materials[e.material][1]
-    # Eq. (7)'s pair viscosity (mu_a + mu_b) / 2 between materials (review, session 14:
-    # the largest material nu alone let a light particle next to heavy water blow up)
+    # Eq. (7)'s pair viscosity (mu_a + mu_b) / 2 between materials: the largest material
+    # nu alone would let a light particle next to heavy water blow up
     nu_max = max_effective_viscosity([m.density for m in present.values()],
                                      [m.density * m.kinematic_viscosity
                                       for m in present.values()])
@@ -346,8 +346,8 @@ def _cell_ordered(p: np.ndarray, origin, H: float) -> np.ndarray:
 
 def _solids(scene, state, kernels, H, delta0, file=""):
     """Rest configuration and Lamé parameters of every solid particle; held particles. A
-    hold region that holds none of its body's particles is refused (found in review,
-    session 14: a clamp that clamped nothing was accepted silently)."""
+    hold region that holds none of its body's particles is refused, not accepted
+    silently as a clamp that clamps nothing."""
     solid = np.nonzero(state.kind == Kind.SOLID)[0]
     rest = lam = mu = None
     cp = 0.0

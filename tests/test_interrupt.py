@@ -119,8 +119,9 @@ def test_stopped_during_start_up(tmp_path, sig):
 
 
 def test_output_piped_into_a_reader_that_leaves_early():
-    """``sphsolid keys | head -1``: the first line, then a quiet exit 0 (before: a
-    BrokenPipeError traceback and exit 1 in 3 of 6 tries)."""
+    """``sphsolid keys | head -1``: the first line, then a quiet exit 0, not a
+    BrokenPipeError traceback and exit 1. Three tries: where in the output the reader
+    leaves is a matter of timing."""
     for _ in range(3):
         proc = subprocess.Popen([sys.executable, "-m", "sphsolid", "keys"],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE)

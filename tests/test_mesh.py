@@ -639,8 +639,8 @@ def test_a_mesh_file_edited_after_the_run_is_refused(tmp_path, capsys):
 
 def test_mesh_a_folder_of_runs(tmp_path, capsys):
     """``sphsolid run scenes/duck_stream.toml`` writes to the scene's ``out/duck_stream``;
-    ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/`` (before:
-    exit 3, 'out holds no run'). A folder with no run in it or below keeps that error."""
+    ``sphsolid mesh out/`` then meshes every run folder directly inside ``out/``, not
+    exit 3 with 'out holds no run'. A folder with no run in it or below keeps that error."""
     parent = tmp_path / "out"
     a = make_run(parent / "a")
     b = make_run(parent / "b")

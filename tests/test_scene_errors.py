@@ -447,7 +447,7 @@ def restore_threads():
 
 
 def test_out_that_is_a_file(write, tmp_path, capsys, restore_threads):
-    """--out naming a file: exit 5 and a line that says so (before: '[Errno 17] File
+    """--out naming a file: exit 5 and a line that says so (not '[Errno 17] File
     exists'); the file is left as it was."""
     path = write(scene_text())
     out = tmp_path / "afile"

@@ -484,7 +484,7 @@ KNOWN = [
 
 
 @pytest.mark.parametrize("base, sets", KNOWN, ids=[f"{b}:{';'.join(s)}" for b, s in KNOWN])
-def test_inputs_that_used_to_crash(folder, base, sets):
+def test_extreme_inputs_load_or_are_refused_in_one_line(folder, base, sets):
     path = folder / f"known_{base}.toml"
     path.write_text(BASES[base], encoding="utf-8")
     check_one(path, sets, Counter())

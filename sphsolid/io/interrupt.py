@@ -3,10 +3,10 @@ line, finished frames kept), from its first moment on.
 
 While a command runs (:func:`handled`), SIGINT and SIGTERM raise ``KeyboardInterrupt``
 and are also latched. Some libraries catch ``BaseException`` around their optional
-imports (trimesh does), and so swallowed a Ctrl-C that came while they were being
-imported: ``sphsolid run`` stopped 1.5 s after its start went on to finish its run with
-exit 0 (found in review, session 12). :func:`check`, called at safe points (after the
-scene is loaded, after every frame), raises the latched stop again.
+imports (trimesh does), and so swallow a Ctrl-C that comes while they are imported:
+without the latch, ``sphsolid run`` stopped in its first seconds would go on to finish
+its run with exit 0. :func:`check`, called at safe points (after the scene is loaded,
+after every frame), raises the latched stop again.
 """
 from __future__ import annotations
 
@@ -46,8 +46,8 @@ def _unraisable(info) -> None:
     """A stop that Python could not raise, because its handler ran inside a callback from
     C (llvmlite's object-cache callback while Numba compiles or loads its cache), is
     latched already and raised again at the next :func:`check`; Python's "Exception
-    ignored ... Traceback ... KeyboardInterrupt" on stderr is not shown for it (found in
-    review, session 14: test_stopped_during_start_up under load). Anything else goes to
+    ignored ... Traceback ... KeyboardInterrupt" on stderr is not shown for it, so that
+    a stop during start-up ends in one line (test_stopped_during_start_up). Anything else goes to
     Python's own hook."""
     if isinstance(info.exc_value, KeyboardInterrupt) and _caught:
         return
@@ -65,8 +65,8 @@ def deferred():
     """Within: SIGINT and SIGTERM are latched, not raised, so that a final record is written
     whole; a stop that came meanwhile is raised by :func:`check` later, like a swallowed
     one (main thread only; elsewhere a no-op). Used while ``run`` writes its record after
-    a stop or a failure: a second Ctrl-C there left ``run.json`` at status "running"
-    (found in review, session 14)."""
+    a stop or a failure, so that a second Ctrl-C there cannot leave ``run.json`` at
+    status "running"."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

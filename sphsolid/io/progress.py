@@ -35,10 +35,10 @@ class Progress:
         self.open_line = False  # a redrawn line not yet ended (terminal only)
 
     def start(self, t: float, steps: int) -> None:
-        """Rates count from here: simulated time ``t`` and ``steps`` done now (a resumed
-        run starts at its checkpoint; without this its first line read 2731 steps/s for
-        ~340, the steps before the checkpoint counted as done in the resumed run's
-        wall time: found in review, session 12)."""
+        """Rates count from here: simulated time ``t`` and ``steps`` done now. A resumed
+        run starts at its checkpoint, and the steps before it are not counted as done in
+        the resumed run's wall time (its first line would show several times its real
+        steps per second)."""
         self.last = (time.perf_counter(), t, steps)
 
     def update(self, frame: int, t: float, dt: float, steps: int, final: bool = False) -> None:
@@ -73,8 +73,8 @@ class Progress:
 
     def close(self) -> None:
         """End a progress line left open on a terminal, so that what is written next (an
-        error) starts a line of its own (before, review session 14: it was glued to the
-        end of the progress line)."""
+        error) starts a line of its own instead of being glued to the end of the progress
+        line."""
         if self.open_line:
             self.stream.write("\n")
             self.stream.flush()

@@ -144,9 +144,9 @@ def touching_field(field, others, iso: float):
 
     Where a phase touches another (or a wall), both colour fields are about 1/2 on the
     plane between their outermost particles, so each phase's ``c = iso`` surface (iso 0.6)
-    stops short of that plane and the two surfaces leave a gap between them (review,
-    session 14: 0.26 d between the layers of two_fluids, a reflective band in the
-    renders; water 0.1 d off the glass). ``f = c (1 + k c_o)`` with ``k = 2 (2 iso - 1)``
+    stops short of that plane and the two surfaces leave a gap between them (about
+    0.26 d between the layers of two_fluids, a reflective band in the renders; water
+    0.1 d off the glass). ``f = c (1 + k c_o)`` with ``k = 2 (2 iso - 1)``
     and ``c_o`` the colour field of everything else (clipped to 1) is ``c`` where nothing
     else is near (a free surface keeps its iso surface) and ``iso`` on the midplane of a
     full contact (c = c_o = 1/2), so touching surfaces meet there.

@@ -74,11 +74,10 @@ _IN_FRAME = False  # in a pool worker: a frame is being made
 
 def _stop(signum, frame):
     """SIGTERM in a pool worker. Between frames, or while the worker starts: end at once,
-    silently (raising there printed 'Exception in initializer' tracebacks). In a frame:
+    silently (raising there prints 'Exception in initializer' tracebacks). In a frame:
     unwind it, so that its atomic writes remove their temporary files; :func:`worker_call`
-    then ends the process (raised into the frame, the exit was caught by the pool as the
-    frame's failure and the worker went on to the next frame queued to it: found in
-    review)."""
+    then ends the process (an exit raised into the frame would be caught by the pool as
+    the frame's failure, and the worker would go on to the next frame queued to it)."""
     if not _IN_FRAME:
         os._exit(128 + signum)
     # once only: a second SIGTERM (the parent's, after the terminal's) must not cut short
@@ -127,8 +126,8 @@ def _stop_workers(pool, grace: float = 10.0) -> None:
     """Cancel the frames not started and end the workers now: SIGTERM (the frame in hand
     unwinds and removes its temporary file; finished files are complete, every write
     being a rename), then SIGKILL after ``grace`` seconds. ``shutdown(wait=False)``
-    alone left the pool's exit handler waiting on workers that had taken the same Ctrl-C
-    (a hang, found in review)."""
+    alone leaves the pool's exit handler waiting on workers that took the same Ctrl-C
+    (a hang)."""
     procs = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for p in procs:
