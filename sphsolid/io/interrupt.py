@@ -47,8 +47,8 @@ def _unraisable(info) -> None:
     C (llvmlite's object-cache callback while Numba compiles or loads its cache), is
     latched already and raised again at the next :func:`check`; Python's "Exception
     ignored ... Traceback ... KeyboardInterrupt" on stderr is not shown for it, so that
-    a stop during start-up ends in one line (test_stopped_during_start_up). Anything else goes to
-    Python's own hook."""
+    a stop during start-up ends in one line (test_stopped_during_start_up). Anything
+    else goes to Python's own hook."""
     if isinstance(info.exc_value, KeyboardInterrupt) and _caught:
         return
     sys.__unraisablehook__(info)
