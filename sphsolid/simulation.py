@@ -233,7 +233,8 @@ class Run:
         self.resumes = meta["resumes"] + [{"frame": k, "time": sim.t, "steps": sim.steps}]
         # a frame written after the checkpoint (or a dump) belongs to the part run again
         for f in (self.out / layout.PARTICLES).glob(layout.FRAME_GLOB):
-            if f.stem[6:].isdigit() and int(f.stem[6:]) > k:
+            m = layout.FRAME_RE.match(f.name)
+            if m and int(m.group(1)) > k:
                 f.unlink()
         (self.out / layout.FAILURE_DUMP).unlink(missing_ok=True)
         # the temporary file of a write the stopped run did not finish (io/files.py)
