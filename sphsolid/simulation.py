@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import math
 import platform
-import re
 import time
 from pathlib import Path
 
@@ -26,15 +25,12 @@ import numpy as np
 
 from . import __version__
 from . import checkpoint
-from .io import interrupt
+from .io import interrupt, layout
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
 from .neighbors import CellList
 from .state import Kind
 from .step import Unstable, build_passes
-
-
-_TEMPORARY = re.compile(r"^\.(frame_\d+|checkpoint|run|particles|scene|walls|failure_dump)\..+")
 
 
 def frame_times(end_time: float, fps: float) -> list[float]:
@@ -137,9 +133,9 @@ class Simulation:
 
         Emitted water is stored in the order it left the nozzle, and splashing water mixes,
         so after a while a particle's neighbours sit anywhere in memory and every pair loop
-        waits on the cache: without the renumbering a step took 1.06x as long on both duck
-        scenes (1 thread, CPU time, restored states; 2 threads, ``paper_table.py --ab``:
-        1.17x and 1.08x per frame; docs/performance.md). Solids keep their slots (their
+        waits on the cache: without the renumbering a step takes longer on both duck
+        scenes (``paper_table.py --ab`` measures it; the figures are in
+        docs/performance.md). Solids keep their slots (their
         rest configuration and held particles are indices) and walls never move. The
         permutation is a function of the positions alone (a stable sort by cell), made
         where the run could be resumed, so it is the same for any thread count and in a
@@ -211,7 +207,7 @@ class Run:
         self.failure = None
         self.fingerprint = checkpoint.fingerprint(sim.scene, sim.asm)  # the t = 0 state
         # what each mesh body was sampled from, so that `sphsolid mesh` can tell an
-        # edited mesh file from the run's (review, session 14)
+        # edited mesh file from the run's
         self.mesh_files = mesh_file_digests(sim.scene)
         self.first = 0          # first frame this run writes
         self.resumes: list[dict] = []
@@ -224,7 +220,7 @@ class Run:
         self.writer = FrameWriter(self.out) if sim.scene.output.particles else None
         if self.writer is not None:
             self.writer.times = pvd
-        atomic_write_text(self.out / "scene.toml", scene_text)
+        atomic_write_text(self.out / layout.SCENE, scene_text)
 
     def _restore(self, ck) -> list:
         sim = self.sim
@@ -236,14 +232,15 @@ class Run:
         self.wall_before = float(meta["wall_seconds"])
         self.resumes = meta["resumes"] + [{"frame": k, "time": sim.t, "steps": sim.steps}]
         # a frame written after the checkpoint (or a dump) belongs to the part run again
-        for f in (self.out / "particles").glob("frame_*.vtu"):
-            if f.stem[6:].isdigit() and int(f.stem[6:]) > k:
+        for f in (self.out / layout.PARTICLES).glob(layout.FRAME_GLOB):
+            m = layout.FRAME_RE.match(f.name)
+            if m and int(m.group(1)) > k:
                 f.unlink()
-        (self.out / "failure_dump.vtu").unlink(missing_ok=True)
+        (self.out / layout.FAILURE_DUMP).unlink(missing_ok=True)
         # the temporary file of a write the stopped run did not finish (io/files.py)
-        for folder in (self.out, self.out / "particles"):
+        for folder in (self.out, self.out / layout.PARTICLES):
             for f in folder.glob(".*"):
-                if _TEMPORARY.match(f.name) and f.is_file():
+                if layout.RUN_TEMPORARY.match(f.name) and f.is_file():
                     f.unlink()
         return [(int(j), float.fromhex(th)) for j, th in meta["pvd_times"] if int(j) <= k]
 
@@ -277,7 +274,7 @@ class Run:
         }
 
     def save_record(self) -> None:
-        atomic_write_json(self.out / "run.json", self.record())
+        atomic_write_json(self.out / layout.RUN_RECORD, self.record())
 
     def _frame(self, k: int) -> None:
         rec = self.sim.frame_health()
@@ -287,8 +284,8 @@ class Run:
             for p in self.sim.passes:
                 extra.update(p.frame_fields(self.sim))
             self.writer.write(k, self.sim.t, self.sim.state, extra)
-        # listed once its file is there: a stop while the file was written counted it in
-        # run.json and the exit message (review, session 14)
+        # listed once its file is there, so that a stop while the file is written does
+        # not count it in run.json and the exit message
         self.frames.append(rec)
         self.save_record()
         checkpoint.write(self.out / checkpoint.NAME, self.sim, k, self.frames,
@@ -307,7 +304,7 @@ class Run:
                 if self.writer is not None:
                     self.writer.write_walls(sim.state)
                 self._frame(0)
-            elif self.writer is not None and not (self.out / "walls.vtu").exists():
+            elif self.writer is not None and not (self.out / layout.WALLS).exists():
                 self.writer.write_walls(sim.state)
             if self.progress:
                 self.progress.start(sim.t, sim.steps)
@@ -320,7 +317,7 @@ class Run:
         except Unstable as exc:
             self.status = "unstable"
             ids = exc.ids[:1000]
-            dump = self.out / "failure_dump.vtu"
+            dump = self.out / layout.FAILURE_DUMP
             # the ids the frames list (storage indices change with the cell order)
             pids = sim.state.id[sim.state.n_boundary + ids]
             self.failure = {"time": sim.t, "step": sim.steps + 1, "quantity": exc.quantity,
@@ -333,7 +330,7 @@ class Run:
             raise
         except KeyboardInterrupt:
             self.status = "interrupted"
-            with interrupt.deferred():  # a second Ctrl-C left status "running" (review, s. 14)
+            with interrupt.deferred():  # a second Ctrl-C must not leave status "running"
                 self.save_record()
             raise
         self.status = "completed"
