@@ -83,8 +83,11 @@ def cmd_validate(args) -> int:
     detail = ", ".join(f"{k} {v:.3e} s" for k, v in sorted(limits.items(), key=lambda kv: kv[1]))
     frames = frame_times(scene.simulation.end_time, scene.simulation.fps)
     print(f"time step        ~{dt:.3e} s, set by the {which} limit ({detail})")
-    print(f"frames           {len(frames)} ({scene.simulation.fps:g} fps over "
-          f"{scene.simulation.end_time:g} s), ~{(1.0 / scene.simulation.fps) / dt:.0f} steps per frame")
+    # numbered as run's progress numbers them: frame 0 is the start, then 1 .. n
+    last = len(frames) - 1
+    print(f"frames           0 to {last}: the start and {last} more "
+          f"({scene.simulation.fps:g} fps over {scene.simulation.end_time:g} s), "
+          f"~{(1.0 / scene.simulation.fps) / dt:.0f} steps per frame")
     print(f"passes           {', '.join(p.name for p in passes)}")
     mem = asm.memory_bytes()
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")

@@ -101,6 +101,8 @@ def test_valid_scene_validates(write, capsys):
     assert f"{path}: valid" in out
     assert re.search(r"speed of sound\s+c = [0-9.]+ m/s", out), out
     assert re.search(r"time step\s+~[0-9.e+-]+ s, set by the \w+ limit", out), out
+    # 0.01 s at 100 fps: frame 0 and frame 1, numbered as run's progress numbers them (1/1)
+    assert re.search(r"frames\s+0 to 1: the start and 1 more \(100 fps over 0.01 s\)", out), out
 
 
 def _moving_count(out):
