@@ -300,8 +300,19 @@ def _set_item(text: str) -> str:
     return text
 
 
+DESCRIPTION = ("Simulate deformable solids in fluids with SPH: run a scene (a TOML file),\n"
+               "then mesh and render its frames.")
+EPILOG = """example:
+  sphsolid run scenes/duck_stream.toml      # frames in out/duck_stream/particles/
+  sphsolid mesh out/                         # surfaces in out/duck_stream/meshes/
+  sphsolid render out/                       # pictures (needs POV-Ray)
+
+'sphsolid COMMAND --help' lists a command's options; 'sphsolid keys' every scene key."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sphsolid", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="sphsolid", description=DESCRIPTION, epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"sphsolid {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 

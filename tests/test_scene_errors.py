@@ -167,6 +167,18 @@ def test_version_is_the_package_s():
                           text=True, timeout=120, env=dict(os.environ, PYTHONWARNINGS="ignore"))
     assert proc.returncode == 0 and proc.stdout.strip() == f"sphsolid {__version__}", proc
 
+
+def test_help_is_written_for_users(capsys):
+    """``sphsolid --help`` says what the tool does and shows the first commands to type."""
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert exc.value.code == 0
+    assert "Simulate deformable solids in fluids" in out
+    assert "sphsolid run scenes/duck_stream.toml" in out and "sphsolid mesh out/" in out
+    assert "No physics here" not in out
+
+
 @pytest.mark.parametrize("argv", [
     ["run", "scenes/duck_stream.toml", "--threads", "-4"],
     ["run", "scenes/duck_stream.toml", "--threads", "two"],
