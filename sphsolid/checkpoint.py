@@ -51,14 +51,21 @@ class CheckpointError(CommandError):
     code = ExitCode.RESUME
 
 
-def fingerprint(scene, asm) -> str:
-    """SHA-256 of the scene (less end_time, threads, output.dir) and its t = 0 particles."""
+def fingerprinted_scene(scene) -> dict:
+    """The resolved scene as the fingerprint sees it: as JSON data, less the keys that may
+    change on ``--resume`` (end_time, threads, output.dir)."""
     from .scene import scene_to_dict
 
     data = scene_to_dict(scene)
     data["simulation"].pop("end_time", None)
     data["simulation"].pop("threads", None)
     data["output"].pop("dir", None)
+    return json.loads(json.dumps(data))
+
+
+def fingerprint(scene, asm) -> str:
+    """SHA-256 of the scene (less end_time, threads, output.dir) and its t = 0 particles."""
+    data = fingerprinted_scene(scene)
     h = hashlib.sha256(json.dumps(data, sort_keys=True).encode())
     s = asm.state
     h.update(np.array([s.n, s.n_boundary], dtype=np.int64).tobytes())
@@ -94,6 +101,8 @@ def write(path, sim, frame: int, frames: list, pvd_times: list, fp: str,
         "frames": frames, "pvd_times": [[k, float(t).hex()] for k, t in pvd_times],
         "wall_seconds": wall_seconds, "resumes": resumes,
         "emitters": [[e.emitted_layers, e.emitted] for e in sim.asm.emitters],
+        # the scene behind the fingerprint, so that a refused resume can name the key
+        "scene": fingerprinted_scene(sim.scene),
     }
     arrays = {f"state_{k}": np.ascontiguousarray(getattr(s, k)) for k in FIELDS}
     arrays["counts"] = np.array([s.n, s.n_boundary], dtype=np.int64)
@@ -152,6 +161,38 @@ def read(path) -> dict:
     return arrays
 
 
+def _leaves(data, prefix=""):
+    """``{dotted key: value}`` of nested JSON data (``bodies[0].velocity``)."""
+    if isinstance(data, dict):
+        out = {}
+        for k, v in data.items():
+            out.update(_leaves(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(data, list) and any(isinstance(v, (dict, list)) for v in data):
+        out = {}
+        for i, v in enumerate(data):
+            out.update(_leaves(v, f"{prefix}[{i}]"))
+        return out
+    return {prefix: data}
+
+
+def _what_differs(saved, scene) -> str:
+    """The first scene key whose value differs between the checkpoint's scene ``saved``
+    and ``scene``, in words; or, where the keys agree, that the particles differ (a body's
+    mesh file was edited)."""
+    if saved is None:  # a checkpoint written before the scene was kept in it
+        return "other keys or --set values, or an edited mesh"
+    old, new = _leaves(saved), _leaves(fingerprinted_scene(scene))
+    for key in list(new) + [k for k in old if k not in new]:
+        if key not in old:
+            return f"{key} is {new[key]!r} here and unset in the checkpoint"
+        if key not in new:
+            return f"{key} is {old[key]!r} in the checkpoint and unset here"
+        if old[key] != new[key]:
+            return f"{key} is {new[key]!r} here, {old[key]!r} in the checkpoint"
+    return "the same keys, but other particles at t = 0: a body's mesh file was edited"
+
+
 def restore(sim, ck: dict, fp: str, times: list, path) -> int:
     """Put the checkpoint's evolving state into ``sim`` (freshly built from the scene).
 
@@ -160,9 +201,9 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
     checkpoint belongs to another scene or does not fit this frame schedule."""
     meta = ck["meta"]
     if meta["fingerprint"] != fp:
-        raise CheckpointError(f"{path}: the checkpoint was made by another scene (or other "
-                              f"--set values, or an edited mesh); only simulation.end_time "
-                              f"and threads may change on --resume")
+        raise CheckpointError(f"{path}: the checkpoint was made by another scene "
+                              f"({_what_differs(meta.get('scene'), sim.scene)}); only "
+                              f"simulation.end_time and threads may change on --resume")
     k = int(meta["frame"])
     t = float.fromhex(meta["t_hex"])
     if k >= len(times):

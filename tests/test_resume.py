@@ -262,9 +262,32 @@ def test_resume_with_another_scene_is_refused(scene_path, short_run, capsys):
     before = snapshot(short_run)
     for ov in ("materials[1].youngs_modulus=3.0e5", "emitters[0].speed=1.5",
                "simulation.fps=40"):
+        key, value = ov.split("=")
+        # the message names the key that differs and its value here
         assert_refused(capsys, ["run", scene_path, "--out", short_run, "--quiet", "--resume",
-                                "--set", ov], "checkpoint.npz", "another scene")
+                                "--set", ov], "checkpoint.npz", "another scene",
+                       f"{key} is {float(value)!r} here")
     assert snapshot(short_run) == before  # nothing was written
+
+
+def test_the_refusal_names_the_first_key_that_differs(scene_path):
+    """What the refusal says for a key added, removed or changed, and for the same keys
+    with other particles (a body's mesh file edited in place)."""
+    from sphsolid.checkpoint import _what_differs, fingerprinted_scene
+    from sphsolid.scene import load_scene
+
+    scene = load_scene(scene_path)
+    saved = fingerprinted_scene(scene)
+    assert "mesh file was edited" in _what_differs(saved, scene)
+    changed = json.loads(json.dumps(saved))
+    changed["simulation"]["fps"] = 12.5
+    assert _what_differs(changed, scene).startswith(
+        f"simulation.fps is {saved['simulation']['fps']!r} here, 12.5 in the checkpoint")
+    changed = json.loads(json.dumps(saved))
+    changed["bodies"][0]["extra_key"] = 1
+    assert _what_differs(changed, scene) == ("bodies[0].extra_key is 1 in the checkpoint "
+                                             "and unset here")
+    assert "other keys" in _what_differs(None, scene)  # a checkpoint without its scene
 
 
 def test_corrupt_or_truncated_checkpoint_is_refused(scene_path, short_run, capsys):
