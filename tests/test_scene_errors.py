@@ -704,11 +704,30 @@ def test_nozzles_that_place_particles_in_free_space_are_accepted(write, capsys, 
 
 
 def test_huge_mesh_is_refused_without_sampling_its_bounding_box(write, capsys):
-    """A mesh scaled far beyond the container: its bounding box is clipped to the container
-    before any lattice site is made (unclipped it would need hundreds of GiB)."""
+    """A mesh scaled far beyond the container is refused from its bounding box, before any
+    lattice site is made (sampled, it would need hundreds of GiB)."""
     write(cube_obj(1.0, 0.0), "cube.obj")
     text = scene_text(bodies=mesh_body("cube.obj") + "scale = 1.0e9\n")
     path = write(text)
+    assert_scene_error(capsys, path, "bodies[0].scale", "1e+09 m across")
+
+
+def test_mesh_in_millimetres_gets_a_hint_about_scale(write, capsys):
+    """A 6 cm cube exported in millimetres (coordinates 0-60) in a 10 cm container is read
+    as 60 m across: the message names the scale key and the factor that fixes it."""
+    write(cube_obj(60.0, 0.0), "cube_mm.obj")
+    path = write(scene_text(bodies=mesh_body("cube_mm.obj")))
+    assert_scene_error(capsys, path, "bodies[0].scale", "600 times the container",
+                       "scale = 0.001")
+    path = write(scene_text(bodies=mesh_body("cube_mm.obj") + "scale = 0.001\n"))
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == ExitCode.OK, err
+    assert _moving_count(out) == 27  # the same cube as test_valid_mesh_body_validates
+
+
+def test_mesh_a_little_larger_than_the_container_is_outside_it(write, capsys):
+    write(cube_obj(0.15, 0.0), "cube.obj")
+    path = write(scene_text(bodies=mesh_body("cube.obj")))
     assert_scene_error(capsys, path, "bodies[0]", "outside the container")
 
 

@@ -55,6 +55,10 @@ class Lattice:
         return self.origin + (idx + 0.5) * self.spacing
 
 
+#: a mesh this many times larger than the container is taken for one in other units
+UNIT_HINT_RATIO = 10.0
+
+
 def sample_body(body, lattice: Lattice, key: str, cells=None) -> np.ndarray:
     """Lattice indices (M, 3) of the sites inside ``body`` (a schema.Body); ``cells``: see
     :meth:`Lattice.sites_in_box`."""
@@ -78,6 +82,15 @@ def sample_body(body, lattice: Lattice, key: str, cells=None) -> np.ndarray:
             v, f = load_closed_mesh(body.file, body.scale, body.translate)
         except MeshError as exc:
             raise GeometryError(f"{key}.file", str(exc)) from None
+        size = float((v.max(axis=0) - v.min(axis=0)).max())
+        if cells is not None and size > UNIT_HINT_RATIO * float(np.max(cells)) * d:
+            # a mesh exported in millimetres (or centimetres) is read as metres
+            ratio = size / (float(np.max(cells)) * d)
+            raise GeometryError(f"{key}.scale",
+                                f"body {body.name!r}: its mesh is {size:.4g} m across "
+                                f"after scale = {body.scale:g}, {ratio:.3g} times the "
+                                f"container; mesh coordinates are read as metres, so a mesh "
+                                f"in millimetres needs scale = 0.001 (centimetres: 0.01)")
         idx = lattice.sites_in_box(v.min(axis=0), v.max(axis=0), cells)
         if len(idx):
             wn = winding_numbers(lattice.position(idx), v, f)
