@@ -53,6 +53,33 @@ def test_scene_frames_the_container_and_includes_the_meshes(tmp_path, capsys):
         assert abs(p @ up) < tx * 48 / 64 * (p @ fwd)
 
 
+def test_a_material_s_color_sets_its_solid_colour_and_fluid_tint(tmp_path, capsys):
+    """``materials[].color`` replaces the palette colour of a solid and the tint of a
+    fluid, and is part of the record a picture is made from (a new colour, a new picture)."""
+    import tomllib
+
+    import tomli_w
+
+    from sphsolid.surface.meshing import RunOutput, frame_record
+    from sphsolid.surface.povray import _render_record, pov_scene
+
+    out = make_run(tmp_path)
+    assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == ExitCode.OK
+    plain = RunOutput(out)
+    before = pov_scene(plain, 0, frame_record(plain, 0), 64, 48)
+    data = tomllib.loads((out / "scene.toml").read_text(encoding="utf-8"))
+    kinds = {m["name"]: m.get("kind", "fluid") for m in data["materials"]}
+    for m in data["materials"]:
+        m["color"] = [0.1, 0.2, 0.3] if kinds[m["name"]] == "solid" else [0.6, 0.7, 0.8]
+    (out / "scene.toml").write_text(tomli_w.dumps(data), encoding="utf-8")
+    run = RunOutput(out)
+    text = pov_scene(run, 0, frame_record(run, 0), 64, 48)
+    assert "color rgb <0.1, 0.2, 0.3>" in text and "color rgb <0.1, 0.2, 0.3>" not in before
+    assert "rgbf <0.6, 0.7, 0.8, 0.94>" in text
+    assert _render_record(run, 0, 64, 48, 0.0)["colors"]["water"] == [0.6, 0.7, 0.8]
+    assert "colors" not in _render_record(plain, 0, 64, 48, 0.0)
+
+
 def test_floor_scene_has_no_glass_box(tmp_path):
     from sphsolid.surface.meshing import RunOutput
     from sphsolid.surface.povray import pov_scene

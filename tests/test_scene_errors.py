@@ -806,3 +806,12 @@ def test_solid_without_pressure_is_valid(write, capsys):
                             pressure="", extra="[physics.elasticity]\n"))
     rc, out, err = run_cli(capsys, "validate", path)
     assert rc == EXIT_OK, err
+
+
+def test_a_colour_outside_0_to_1_is_refused(write, capsys):
+    material = MATERIAL + "color = [0.2, 1.5, 0.0]\n"
+    path = write(scene_text(materials=material))
+    assert_scene_error(capsys, path, "materials[0].color", "between 0 and 1", "1.5")
+    path = write(scene_text(materials=MATERIAL + "color = [0.2, 0.5, 0.0]\n"))
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == ExitCode.OK, err

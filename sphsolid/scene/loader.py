@@ -216,6 +216,9 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
     for i, m in enumerate(scene.materials):
         if names.index(m.name) != i:
             raise SceneError(file, f"materials[{i}].name", f"duplicate material {m.name!r}")
+        if m.color is not None and not all(0.0 <= c <= 1.0 for c in m.color):
+            raise SceneError(file, f"materials[{i}].color",
+                             f"each of r, g, b must be between 0 and 1, got {list(m.color)}")
     if not scene.bodies:
         raise SceneError(file, "bodies", "the scene has no [[bodies]]")
     body_names = [b.name for b in scene.bodies]

@@ -109,6 +109,10 @@ class Material:
     surface_tension: float = param(
         0.0, unit="N/m", doc="coefficient sigma against empty space (water: 0.0728); "
                              "needs [physics.surface_tension]", lo=0.0, hi=100.0)
+    color: Optional[Vec3] = param(
+        None, doc="render: colour as [r, g, b], each 0 to 1, of a solid (opaque) or the "
+                  "tint of a fluid (default: a palette colour per solid, a pale blue "
+                  "tint per fluid)")
 
 
 @dataclass(frozen=True)

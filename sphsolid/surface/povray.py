@@ -153,11 +153,12 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
                  ((x0, y1, z0), (x1, y1 + t, z1))]
         lines += [f"box {{ {_pov(a)} {_pov(b)}\n  {glass} }}" for a, b in slabs]
     fluids = solids = 0
+    colours = material_colours(run.scene)
     for m in record.get("meshes", ()):
         inc = layout.MESH.format(name=m["name"], k=k, ext="inc")
         lines.append(f'#include "{layout.MESHES}/{inc}"')
         if m["kind"] == "fluid":
-            r, g, b = FLUID_TINTS[fluids % len(FLUID_TINTS)]
+            r, g, b = colours.get(m.get("material"), FLUID_TINTS[fluids % len(FLUID_TINTS)])
             fluids += 1
             lines += [
                 f"object {{ {m['pov']}",
@@ -172,7 +173,8 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
                 "}",
             ]
         else:
-            r, g, b = SOLID_COLOURS[solids % len(SOLID_COLOURS)]
+            r, g, b = colours.get(m.get("material"),
+                                  SOLID_COLOURS[solids % len(SOLID_COLOURS)])
             solids += 1
             lines += [
                 f"object {{ {m['pov']}",
@@ -191,8 +193,18 @@ def _render_record(run, k: int, width: int, height: int, antialias: float):
 
     if not frame_is_meshed(run, k, None):
         return None
-    return {"frame": k, "width": int(width), "height": int(height),
-            "antialias": float(antialias), "meshes": frame_record(run, k)}
+    record = {"frame": k, "width": int(width), "height": int(height),
+              "antialias": float(antialias), "meshes": frame_record(run, k)}
+    colours = material_colours(run.scene)
+    if colours:  # a colour set in the scene is part of what the picture is made from
+        record["colors"] = colours
+    return record
+
+
+def material_colours(scene) -> dict:
+    """``{material name: [r, g, b]}`` of the materials whose ``color`` the scene sets."""
+    return {m.name: [float(c) for c in m.color] for m in scene.materials
+            if m.color is not None}
 
 
 def render_is_current(run, k: int, width: int = 640, height: int = 480,
