@@ -223,17 +223,66 @@ def cmd_run(args) -> int:
     return ExitCode.OK
 
 
+def _bounds(meta) -> list:
+    bounds = []
+    if meta.get("choices"):
+        bounds.append("one of " + ", ".join(meta["choices"]))
+    if meta.get("lo") is not None:
+        bounds.append((">" if meta.get("lo_open") else ">=") + f" {meta['lo']:g}")
+    if meta.get("hi") is not None:
+        bounds.append(f"<= {meta['hi']:g}")
+    return bounds
+
+
+def _toml_literal(value) -> str:
+    """A default as a scene file writes it (``true``, ``"cubic"``, ``[0.0, 0.0, -9.81]``)."""
+    if value is None:
+        return "unset"
+    if value == "(required)":
+        return "required"
+    if isinstance(value, bool):
+        return f"`{str(value).lower()}`"
+    if isinstance(value, str):
+        return f'`"{value}"`'
+    if isinstance(value, (tuple, list)):
+        return "`[" + ", ".join(_toml_literal(v).strip("`") for v in value) + "]`"
+    return f"`{value!r}`"
+
+
+def keys_markdown() -> str:
+    """``docs/scenes.md``: every scene key, one table per scene table, from the schema."""
+    from .scene import iter_keys
+
+    lines = ["# Scene keys", "",
+             "Every key a scene file (TOML) may set, with its unit (SI), default and bounds.",
+             "This page is made by `sphsolid keys --markdown > docs/scenes.md` from the "
+             "schema", "(`sphsolid/scene/schema.py`); a test fails when it is out of date. "
+             "The README's", "Scenes section shows a complete scene. A `[physics.*]` table "
+             "turns its effect on:", "a scene without it does not simulate that effect.", ""]
+    table = None
+    for key, tname, default, unit, meta, doc in iter_keys():
+        head, _, name = key.rpartition(".")
+        if head != table:
+            table = head
+            title = "[[" + head[:-2] + "]]" if head.endswith("[]") else f"[{head}]"
+            if head.endswith("[]."):
+                title = "[[" + head[:-3] + "]]"
+            lines += ["", f"## `{title}`", "", "| key | unit | type | default | bounds | "
+                      "meaning |", "|---|---|---|---|---|---|"]
+        cell = " ".join(str(doc).split()).replace("|", "\\|")
+        lines.append(f"| `{name}` | {unit} | {tname} | {_toml_literal(default)} | "
+                     f"{'; '.join(_bounds(meta))} | {cell} |")
+    return "\n".join(lines).replace("\n\n\n", "\n\n") + "\n"
+
+
 def cmd_keys(args) -> int:
     from .scene import iter_keys
 
+    if args.markdown:
+        sys.stdout.write(keys_markdown())
+        return ExitCode.OK
     for key, tname, default, unit, meta, doc in iter_keys():
-        bounds = []
-        if meta.get("choices"):
-            bounds.append("one of " + ", ".join(meta["choices"]))
-        if meta.get("lo") is not None:
-            bounds.append((">" if meta.get("lo_open") else ">=") + f" {meta['lo']:g}")
-        if meta.get("hi") is not None:
-            bounds.append(f"<= {meta['hi']:g}")
+        bounds = _bounds(meta)
         unit_s = f" [{unit}]" if unit else ""
         print(f"{key}{unit_s}: {tname}, default {default!r}"
               f"{'; ' + '; '.join(bounds) if bounds else ''}. {doc}")
@@ -338,6 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene_args(v)
     v.set_defaults(func=cmd_validate)
     k = sub.add_parser("keys", help="list every scene key with unit, default and bounds")
+    k.add_argument("--markdown", action="store_true",
+                   help="as Markdown tables, one per scene table (docs/scenes.md)")
     k.set_defaults(func=cmd_keys)
     from .surface import DEFAULT_GRID, DEFAULT_ISO  # plain numbers: no Numba import here
 
