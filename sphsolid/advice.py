@@ -9,13 +9,59 @@ names the measured failure and the key that fixes it:
   0.5 m/s and 2.3%;
 * a solid more than 10 times lighter than a fluid under one speed of sound
   (``multiphase = "same_sound_speed"``): at 1:100 the solid's density read 18% over rest
-  at 0.04 s; ``"same_stiffness"`` keeps it at 0.7%.
+  at 0.04 s; ``"same_stiffness"`` keeps it at 0.7%;
+* a nozzle whose jet, thrown ballistically, reaches a side or the top of a ``floor`` or
+  ``none`` container: those faces are not walls, so the wall clamp holds the water there
+  and it piles up against a face that is not drawn (a 1 m/s jet aimed up in a floor
+  container: tens of thousands of clamp events per frame, 5.9 m/s).
 """
 from __future__ import annotations
+
+import numpy as np
 
 #: density ratios beyond which the suite's cases fail with the default keys
 FLUID_RATIO = 100.0
 LIGHT_SOLID_RATIO = 10.0
+
+
+def scene_notes(scene) -> list[str]:
+    """Every note on the scene, for ``validate`` and ``run``."""
+    return density_ratio_notes(scene) + open_domain_notes(scene)
+
+
+def open_domain_notes(scene, samples: int = 400) -> list[str]:
+    """A note per nozzle whose jet leaves a ``floor`` or ``none`` container through a face
+    that is not a wall, before it lands on the floor (``floor``) or the run ends: the jet's
+    axis followed as a ballistic path, x = c + v t + g t^2 / 2."""
+    con = scene.container
+    if con.type == "box" or not scene.emitters:
+        return []
+    g = np.asarray(scene.simulation.gravity, dtype=float)
+    lo, hi = np.asarray(con.lower, dtype=float), np.asarray(con.upper, dtype=float)
+    notes = []
+    for i, e in enumerate(scene.emitters):
+        d = np.asarray(e.direction, dtype=float)
+        v = e.speed * d / np.linalg.norm(d)
+        t = np.linspace(0.0, max(scene.simulation.end_time - e.start, 0.0), samples)
+        x = np.asarray(e.center) + np.outer(t, v) + 0.5 * np.outer(t * t, g)
+        if con.type == "floor":  # the path ends where it lands
+            landed = np.nonzero(x[:, 2] < lo[2])[0]
+            if len(landed):
+                x = x[:landed[0]]
+        out = np.nonzero(np.any((x < lo) | (x > hi), axis=1))[0]
+        if not len(out):
+            continue
+        k = out[0]
+        axis = int(np.argmax(np.maximum(lo - x[k], x[k] - hi)))
+        face = ("lower" if x[k, axis] < lo[axis] else "upper", "xyz"[axis])
+        bound = (lo if face[0] == "lower" else hi)[axis]
+        notes.append(
+            f"emitters[{i}] {e.name!r}: its jet reaches the container's {face[0]} "
+            f"{face[1]} face ({face[1]} = {bound:g} m) {t[k]:.3g} s after leaving the "
+            f"nozzle; in a {con.type!r} container that face is not a wall, so the water "
+            f"piles up against it; aim or slow the jet to land inside, enlarge "
+            f"container.{face[0]}, or use container.type = \"box\"")
+    return notes
 
 
 def density_ratio_notes(scene) -> list[str]:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .advice import density_ratio_notes
+from .advice import scene_notes
 from .errors import CommandError, ExitCode, Interrupted, OutputError, RunUnstable
 from .io import layout
 
@@ -91,7 +91,7 @@ def cmd_validate(args) -> int:
     print(f"passes           {', '.join(p.name for p in passes)}")
     mem = asm.memory_bytes()
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")
-    for note in density_ratio_notes(scene):
+    for note in scene_notes(scene):
         print(f"note             {note}")
     return ExitCode.OK
 
@@ -181,7 +181,7 @@ def cmd_run(args) -> int:
     progress.message(f"sphsolid: {args.scene} -> {out}: {asm.state.n - asm.state.n_boundary} "
                      f"particles, {asm.state.n_boundary} wall particles; "
                      f"passes: {', '.join(sim.pass_names)}")
-    for note in density_ratio_notes(scene):
+    for note in scene_notes(scene):
         progress.message(f"note: {note}")
     run = None
     try:

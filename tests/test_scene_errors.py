@@ -815,3 +815,45 @@ def test_a_colour_outside_0_to_1_is_refused(write, capsys):
     path = write(scene_text(materials=MATERIAL + "color = [0.2, 0.5, 0.0]\n"))
     rc, out, err = run_cli(capsys, "validate", path)
     assert rc == ExitCode.OK, err
+
+
+# --------------------------------------------------------------------------- open domains
+def _duck_stream_with(**tap):
+    import tomllib
+
+    text = (Path(__file__).resolve().parents[1] / "scenes" / "duck_stream.toml").read_text()
+    data = tomllib.loads(text)
+    data["emitters"][0].update(tap)
+    data["bodies"][0]["file"] = str((Path(__file__).resolve().parents[1] / "scenes" /
+                                     data["bodies"][0]["file"]))
+    return data
+
+
+@pytest.mark.parametrize("tap, face", [
+    ({"direction": [0.0, 0.0, 1.0]}, "upper z face (z = 0.6 m)"),  # 1 m/s up rises 5 cm
+    ({"direction": [1.0, 0.0, 0.0], "speed": 3.0}, "upper x face (x = 0.3 m)"),
+])
+def test_a_jet_that_leaves_an_open_domain_is_pointed_out(write, capsys, tap, face):
+    """A floor container's sides and top are not walls: a jet that reaches them piles up
+    there, held by the wall clamp. validate says so, naming the emitter and the face."""
+    import tomli_w
+
+    data = _duck_stream_with(**tap)
+    if tap["direction"][2] > 0:  # aimed up from 2 cm below the top: it rises through it
+        data["emitters"][0]["center"] = [0.0, 0.0, 0.58]
+    rc, out, err = run_cli(capsys, "validate", write(tomli_w.dumps(data)))
+    assert rc == ExitCode.OK, err
+    notes = [ln for ln in out.splitlines() if ln.startswith("note")]
+    assert len(notes) == 1 and "emitters[0] 'tap'" in notes[0] and face in notes[0], out
+    # in a closed box the same jet meets a wall: no note
+    data["container"]["type"] = "box"
+    rc, out, err = run_cli(capsys, "validate", write(tomli_w.dumps(data), "box.toml"))
+    assert not [ln for ln in out.splitlines() if ln.startswith("note")], out
+
+
+def test_a_jet_that_lands_inside_an_open_domain_gets_no_note(write, capsys):
+    import tomli_w
+
+    rc, out, err = run_cli(capsys, "validate", write(tomli_w.dumps(_duck_stream_with())))
+    assert rc == ExitCode.OK, err
+    assert "note" not in out
