@@ -1,11 +1,15 @@
 """Nozzle emitters (the water stream of the paper's Fig. 1): which disc layers are due.
 
-The ``emit`` pass in ``step.py`` appends the particles; this module holds the geometry and
-the schedule, so an emitter's state is explicit (layers emitted, particles emitted).
+:class:`Emitter` holds the geometry and the schedule, so an emitter's state is explicit
+(layers emitted, particles emitted); the :class:`Emit` pass appends the particles due at
+the start of each step.
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .physics.effect import Effect, Pass
+from .state import Kind
 
 
 class Emitter:
@@ -48,3 +52,37 @@ class Emitter:
                 break
             out.append(te)
         return out
+
+
+class Emit(Pass):
+    """Nozzles: append the disc layers due by now (paper Fig. 1's water stream)."""
+
+    name = "emit"
+
+    def __init__(self, emitters):
+        self.emitters = list(emitters)
+
+    def run(self, ctx):
+        s = ctx.state
+        for e in self.emitters:
+            for te in e.layers_due(ctx.t):
+                age = ctx.t - te
+                m = len(e.disc)
+                v = e.direction * e.spec.speed
+                s.append(kind=np.full(m, Kind.FLUID, np.int8), body=np.full(m, e.body_id),
+                         id=s.next_ids(m), phase=np.full(m, e.phase), x=e.disc + v * age,
+                         v=np.tile(v, (m, 1)), mass=np.full(m, e.mass),
+                         rest_density=np.full(m, e.rest_density),
+                         density=np.full(m, e.rest_density),
+                         volume=np.full(m, e.mass / e.rest_density),
+                         viscosity=np.full(m, e.viscosity))
+                e.emitted_layers += 1
+                e.emitted += m
+
+
+EFFECT = Effect(
+    "emitters", passes={"emit": "emit"}, table="emitters",
+    build=lambda scene, asm, earlier: [Emit(asm.emitters)],
+    writes=("kind", "body", "id", "phase", "x", "v", "mass", "rest_density", "density",
+            "volume", "viscosity"),
+    context_reads=("t",), doc="nozzles that append fluid layers (scene [[emitters]])")

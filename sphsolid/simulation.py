@@ -30,6 +30,8 @@ from .io import interrupt
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
 from .neighbors import CellList
+from .physics.effect import CONTEXT_FIELDS, FIELD_STAGES, StepContext
+from .physics.integrator import Integrate
 from .state import Kind
 from .step import Unstable, build_passes
 
@@ -57,56 +59,67 @@ def _compile_patch_kernels() -> None:
     cl.build(x, 8)
 
 
+class _FromContext:
+    """A :class:`Simulation` attribute that is the step context's field of that name."""
+
+    def __init__(self, name: str):
+        self.name = name
+
+    def __get__(self, sim, owner=None):
+        return self if sim is None else getattr(sim.ctx, self.name)
+
+    def __set__(self, sim, value):
+        setattr(sim.ctx, self.name, value)
+
+
 class Simulation:
+    """The passes of a scene and the clock that steps them.
+
+    The passes read and write ``ctx`` (:class:`StepContext`); every field of it is also an
+    attribute of the simulation (``sim.t``, ``sim.dt``, ``sim.start``, ...), so a pass can
+    be run on either."""
+
     def __init__(self, scene, asm):
         self.scene = scene
         self.asm = asm
-        self.state = asm.state
-        self.kernels = asm.kernels
-        self.H = asm.H
-        self.h = asm.h
-        self.rule = scene.simulation.time_step
-        self.cells = CellList(asm.grid_lo, asm.grid_hi, asm.H,
-                              skin=scene.simulation.neighbor_skin * asm.H,
-                              patch_fraction=scene.simulation.neighbor_patch)
+        self.ctx = StepContext(
+            state=asm.state, kernels=asm.kernels, H=asm.H, h=asm.h,
+            rule=scene.simulation.time_step,
+            cells=CellList(asm.grid_lo, asm.grid_hi, asm.H,
+                           skin=scene.simulation.neighbor_skin * asm.H,
+                           patch_fraction=scene.simulation.neighbor_patch))
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled
-        self.escape = scene.container.layers * asm.d
         self.passes = build_passes(scene, asm)
         if (self.cells.skin > 0.0 and self.cells.patch_fraction > 0.0
-                and "neighbors" in self.pass_names):
+                and any(p.stage == "neighbors" for p in self.passes)):
             _compile_patch_kernels()
         self.timers = {p.name: 0.0 for p in self.passes}
         self.cell_order_seconds = 0.0  # not a pass: once per frame, in advance_to
-        self.start = self.index = self.blocks = None
-        self.v2 = self.a2 = np.empty(0)
-        self.health = np.zeros(0, dtype=np.int8)
-        self.clamped = np.zeros(0, dtype=np.int8)
-        self.clamp_count = 0
-        self.t = 0.0
-        self.dt = 0.0
-        self.dt_limit = ""
-        self.v_max = 0.0
-        self.steps = 0
-        self.t_next_frame = 0.0
         self.dt_stats = {"min": math.inf, "max": 0.0, "sum": 0.0, "limits": {}}
 
     @property
     def pass_names(self):
         return [p.name for p in self.passes]
 
+    @property
+    def clamped(self):
+        """Per moving particle, 1 where the wall safety net moved it in the last step."""
+        return next(p.clamped for p in self.passes if isinstance(p, Integrate))
+
     def refresh_fields(self) -> None:
         """Neighbours, density and pressure of the current positions (for frame 0)."""
         for p in self.passes:
-            if p.name in ("neighbors", "density", "eos"):
-                p.run(self)
+            if p.stage in FIELD_STAGES:
+                p.run(self.ctx)
 
     def step(self) -> None:
         timers = self.timers
+        ctx = self.ctx
         for p in self.passes:
             t0 = time.perf_counter()
-            p.run(self)
+            p.run(ctx)
             timers[p.name] += time.perf_counter() - t0
         if self.dt_limit == "frame":
             self.t = self.t_next_frame  # land exactly on the frame time
@@ -178,6 +191,10 @@ class Simulation:
         }
         self.clamp_count = 0
         return rec
+
+
+for _name in CONTEXT_FIELDS:
+    setattr(Simulation, _name, _FromContext(_name))
 
 
 def versions() -> dict:

@@ -1,11 +1,10 @@
-"""The body force pass (``physics/body_force.py``, ``step.BodyForce``): it resets each moving
+"""The body force pass (``physics/body_force.py``): it resets each moving
 particle's force to its weight m g, leaves wall rows alone, and ramps g as documented."""
 from __future__ import annotations
 
 import numpy as np
 
-from sphsolid.physics.body_force import reset_to_weight
-from sphsolid.step import BodyForce
+from sphsolid.physics.body_force import BodyForce, reset_to_weight
 
 
 def test_reset_to_weight_is_m_g_on_moving_particles_only():

@@ -13,7 +13,7 @@ import pytest
 from sphsolid.assemble import assemble
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
-from sphsolid.step import Hold
+from sphsolid.physics.hold import Hold
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 pytestmark = pytest.mark.slow

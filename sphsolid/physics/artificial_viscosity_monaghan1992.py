@@ -18,6 +18,7 @@ from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
 from .boundary_akinci2012 import neighbour_velocity
+from .effect import Effect, Pass
 
 
 @njit(cache=True, inline="always")
@@ -82,3 +83,36 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
         force[i, 0] -= mi * fx
         force[i, 1] -= mi * fy
         force[i, 2] -= mi * fz
+
+
+class ArtificialViscosity(Pass):
+    name = "artificial_viscosity"
+
+    def __init__(self, alpha: float, c: float):
+        self.alpha = float(alpha)
+        self.c = float(c)
+
+    def run(self, ctx):
+        s = ctx.state
+        artificial_viscosity_force(ctx.kernels.gradient, ctx.H, self.alpha, self.c,
+                                   s.n_boundary, s.x, s.v, s.mass, s.density, s.rest_density,
+                                   s.volume, ctx.start, ctx.index, s.force)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        # effective nu = alpha h c / 10 (physics.md §4.2) under the viscous limit
+        nu = self.alpha * ctx.h * self.c / 10.0
+        if nu > 0.0:
+            return (("viscous", ctx.rule.viscous_factor * ctx.h * ctx.h / nu),)
+        return ()
+
+
+# the base c even with same_stiffness, where the light phase's own sound speed is c
+# sqrt(rho_max / rho_min): the damping there is that much weaker than Monaghan's for that
+# phase (the hard cases with same_stiffness run with it: tests/test_hard_cases.py)
+EFFECT = Effect(
+    "artificial_viscosity", passes={"artificial_viscosity": "forces"},
+    table="physics.artificial_viscosity", requires=("density",),
+    build=lambda scene, asm, earlier: [
+        ArtificialViscosity(scene.physics.artificial_viscosity.alpha, asm.c)],
+    reads=("x", "v", "mass", "density", "rest_density", "volume"), writes=("force",),
+    context_reads=("start", "index"), doc="Monaghan 1992 artificial viscosity")

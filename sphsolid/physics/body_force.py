@@ -1,15 +1,21 @@
 """Body force: the force accumulator of every moving particle reset to its weight m_i g.
 Gravity is the only external force of the paper's scenes (its text lists the particle
-attributes with f the accumulated force and names no body-force term); the ramp of g(t)
-is ``step.BodyForce`` (physics.md §9.1).
+attributes with f the accumulated force and names no body-force term); :class:`BodyForce`
+ramps g(t) up (physics.md §9.1). It is the first force of every step: it resets the
+accumulator that the other forces add to.
 
-A Numba loop, not the NumPy broadcast ``force[nb:] = mass[nb:, None] * g``: that runs an
-outer loop of n steps over an inner one of length 3 and measured 118-146 us for duck_stream's
-8,000 moving particles (1 thread), against 10-20 us here, the same values bit for bit.
+A Numba loop, not the NumPy broadcast ``force[nb:] = mass[nb:, None] * g``: the broadcast
+runs an outer loop of n steps over an inner one of length 3, several times slower, and
+the loop gives the same values bit for bit.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from numba import njit, prange
+
+from .effect import Effect, Pass
 
 
 @njit(cache=True, parallel=True)
@@ -24,3 +30,36 @@ def reset_to_weight(nb, mass, g, force):
         force[i, 0] = m * g0
         force[i, 1] = m * g1
         force[i, 2] = m * g2
+
+
+class BodyForce(Pass):
+    """Resets the force accumulator to ``m g(t)``; g(t) ramps up over ``ramp`` seconds."""
+
+    name = "body_force"
+
+    def __init__(self, gravity, ramp: float):
+        self.g0 = np.asarray(gravity, dtype=np.float64)
+        self.ramp = float(ramp)
+
+    def gravity(self, t: float) -> np.ndarray:
+        if self.ramp > 0.0 and t < self.ramp:
+            # PySPH hydrostatic_tank damping ramp (physics.md §9.1)
+            return self.g0 * 0.5 * (math.sin((-0.5 + t / self.ramp) * math.pi) + 1.0)
+        return self.g0
+
+    def run(self, ctx):
+        s = ctx.state
+        reset_to_weight(s.n_boundary, s.mass, self.gravity(ctx.t), s.force)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        if a_max > 0.0:
+            return (("force", ctx.rule.force_factor * math.sqrt(ctx.h / a_max)),)
+        return ()
+
+
+EFFECT = Effect(
+    "body_force", passes={"body_force": "forces"},
+    build=lambda scene, asm, earlier: [BodyForce(scene.simulation.gravity,
+                                                 scene.simulation.gravity_ramp)],
+    reads=("mass",), writes=("force",), context_reads=("t",),
+    doc="gravity, ramped; resets the force accumulator (always on)")

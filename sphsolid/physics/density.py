@@ -19,6 +19,7 @@ from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, w
 from ..neighbors.cell_list import row_blocks
+from .effect import Effect, Pass
 
 NUMBER_DENSITY = 0
 STANDARD = 1
@@ -68,3 +69,24 @@ def _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index
                 rho = s_dyn + rest_density[i] * s_wall  # Eq. (1) + walls
             density[i] = rho
             volume[i] = mass[i] / rho
+
+
+class Density(Pass):
+    name = "density"
+
+    def __init__(self, model: str):
+        self.model = DENSITY_MODELS[model]
+
+    def run(self, ctx):
+        s = ctx.state
+        compute_density(self.model, ctx.kernels.value, ctx.H, s.n_boundary, s.x, s.mass,
+                        s.rest_density, s.volume, ctx.start, ctx.index, s.density,
+                        ctx.blocks)
+
+
+EFFECT = Effect(
+    "density", passes={"density": "density"}, on_demand=True, requires=("neighbors",),
+    build=lambda scene, asm, earlier: [Density(scene.simulation.density_model)],
+    reads=("x", "mass", "rest_density", "volume"), writes=("density", "volume"),
+    context_reads=("start", "index", "blocks"),
+    doc="density and volume of the current positions, for the effects that require them")

@@ -54,6 +54,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
+from .effect import Effect, Pass
 
 
 def lame(youngs_modulus: float, poisson_ratio: float):
@@ -282,3 +283,58 @@ def elastic_energy(rest: RestConfiguration, x, lam, mu) -> float:
     deformation_gradient(x, rest.particles, rest.V0, rest.start, rest.index, rest.G, rest.L, F)
     stvk_stress(F, rest.Q, lam, mu, P, psi)
     return float(np.dot(rest.V0, psi))
+
+
+class ElasticStress(Pass):
+    """Deformation gradient, Green strain and St. Venant-Kirchhoff stress (Eq. (4))."""
+
+    name = "elastic_stress"
+
+    def __init__(self, rest, lam, mu, p_wave: float):
+        self.rest = rest
+        self.lam = lam
+        self.mu = mu
+        self.p_wave = float(p_wave)
+        n = len(rest.particles)
+        self.F = np.zeros((n, 3, 3))
+        self.P = np.zeros((n, 3, 3))
+        self.psi = np.zeros(n)
+
+    def run(self, ctx):
+        r = self.rest
+        deformation_gradient(ctx.state.x, r.particles, r.V0, r.start, r.index, r.G, r.L, self.F)
+        stvk_stress(self.F, r.Q, self.lam, self.mu, self.P, self.psi)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it (§4.2).
+        # A solid also carries the EOS pressure (the module docstring), so its
+        # compressive waves run at about sqrt(c^2 + c_p^2), not max(c, c_p) as the acoustic
+        # and elastic limits take together: the effective CFL number is then up to 1.16 x
+        # 0.4 = 0.46 (duck_float; duck_sink 1.13x, duck_stream 1.05x). Kept, as it runs
+        # stable: at 0.6 the duck scenes ran whole without trouble (README, Performance),
+        # and the sum would cost duck_sink 13% more steps.
+        return (("elastic", ctx.rule.cfl * ctx.h / (self.p_wave + v_max)),)
+
+
+class ElasticForce(Pass):
+    name = "elastic_force"
+
+    def __init__(self, stress: ElasticStress):
+        self.stress = stress
+
+    def run(self, ctx):
+        r = self.stress.rest
+        elastic_force(r.particles, r.V0, r.start, r.index, r.G, r.L, self.stress.P,
+                      ctx.state.force)
+
+
+def build(scene, asm, earlier):
+    stress = ElasticStress(asm.rest, asm.lame_lambda, asm.lame_mu, asm.p_wave_max)
+    return [stress, ElasticForce(stress)]
+
+
+# on its rest neighbour lists: no neighbour search; on wherever the scene has a solid
+EFFECT = Effect(
+    "elasticity", passes={"elastic_stress": "forces", "elastic_force": "forces"},
+    table="physics.elasticity", when=lambda scene, asm: asm.rest is not None, build=build,
+    reads=("x",), writes=("force",), doc="elastic forces inside solids, Eq. (4)")

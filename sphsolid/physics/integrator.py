@@ -3,12 +3,18 @@ fused with the wall safety net of ``boundary_akinci2012`` and the per-particle h
 
 Health codes written per particle: 0 fine, 1 non-finite position or velocity, 2 beyond
 the outermost wall sheet (tunnelled out of the container).
+
+The step's time step comes first (:class:`TimeStep`): the smallest of every earlier
+pass's limits, the rule's cap and the time left to the next frame.
 """
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
+
+from .effect import Effect, Pass, Unstable
 
 
 @njit(cache=True, parallel=True)
@@ -55,3 +61,90 @@ def speeds(nb, v, force, mass, out_v2, out_a2):
         out_v2[q] = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
         inv_m = 1.0 / mass[i]
         out_a2[q] = (force[i, 0] ** 2 + force[i, 1] ** 2 + force[i, 2] ** 2) * inv_m * inv_m
+
+
+class TimeStep(Pass):
+    """dt = min over every pass's limit, the rule's cap and the time left to the next frame."""
+
+    name = "time_step"
+
+    def __init__(self, passes):
+        self.passes = tuple(passes)
+        self.v2 = self.a2 = np.empty(0)
+
+    def run(self, ctx):
+        s = ctx.state
+        rule = ctx.rule
+        m = s.n - s.n_boundary
+        if self.v2.shape[0] != m:
+            self.v2 = np.empty(m)
+            self.a2 = np.empty(m)
+        speeds(s.n_boundary, s.v, s.force, s.mass, self.v2, self.a2)
+        v_max = math.sqrt(float(self.v2.max())) if m else 0.0
+        a_max = math.sqrt(float(self.a2.max())) if m else 0.0
+        if not (math.isfinite(v_max) and math.isfinite(a_max)):
+            bad = np.nonzero(~np.isfinite(self.v2) | ~np.isfinite(self.a2))[0]
+            raise Unstable("velocity or acceleration is not finite", "acceleration", bad)
+        dt, which = rule.max, "max"
+        for p in self.passes:
+            for name, value in p.dt_limits(ctx, v_max, a_max):
+                if value < dt:
+                    dt, which = value, name
+        if dt < rule.min:
+            fast = np.argsort(-self.a2)[:10]
+            raise Unstable(f"time step {dt:.3e} s ({which} limit) fell below "
+                           f"simulation.time_step.min = {rule.min:.3e} s "
+                           f"(max speed {v_max:.3g} m/s, max acceleration {a_max:.3g} m/s^2)",
+                           "time_step", fast)
+        left = ctx.t_next_frame - ctx.t
+        if dt >= left:
+            dt, which = left, "frame"
+        elif dt > 0.5 * left:
+            # two even steps instead of one full step and a sliver; counted under its own
+            # name so that run.json's limited_by says why the step was shorter than its limit
+            dt, which = 0.5 * left, "frame_split"
+        ctx.dt = dt
+        ctx.dt_limit = which
+        ctx.v_max = v_max
+
+
+class Integrate(Pass):
+    """Symplectic Euler with the wall safety net; stops the run on a broken particle."""
+
+    name = "integrate"
+
+    def __init__(self, box_lo, box_hi, walled, escape: float):
+        self.box_lo = box_lo
+        self.box_hi = box_hi
+        self.walled = walled
+        self.escape = float(escape)
+        self.health = np.zeros(0, dtype=np.int8)
+        self.clamped = np.zeros(0, dtype=np.int8)  # per moving particle, this step
+
+    def run(self, ctx):
+        s = ctx.state
+        m = s.n - s.n_boundary
+        if self.health.shape[0] != m:
+            self.health = np.zeros(m, dtype=np.int8)
+            self.clamped = np.zeros(m, dtype=np.int8)
+        integrate(ctx.dt, s.n_boundary, s.x, s.v, s.force, s.mass, self.box_lo, self.box_hi,
+                  self.walled, self.escape, self.health, self.clamped)
+        if self.health.any():
+            bad = np.nonzero(self.health)[0]
+            codes = self.health[bad]
+            if np.any(codes == 1):
+                ids = bad[codes == 1]
+                raise Unstable("position or velocity is not finite", "velocity", ids)
+            raise Unstable("particles went through a wall and left the container", "position", bad)
+        ctx.clamp_count += int(self.clamped.sum())
+
+
+EFFECT = Effect(
+    "integrator", passes={"time_step": "time_step", "integrate": "integrate"},
+    build=lambda scene, asm, earlier: [
+        TimeStep(earlier),
+        Integrate(asm.box_lo, asm.box_hi, asm.walled, scene.container.layers * asm.d)],
+    reads=("v", "force", "mass"), writes=("x", "v"),
+    context_reads=("t", "t_next_frame"), context_writes=("dt", "dt_limit", "v_max",
+                                                         "clamp_count"),
+    doc="the time step and symplectic Euler (always on)")

@@ -67,6 +67,7 @@ import math
 from numba import njit, prange
 
 from ..kernels import grad_factor, w
+from .effect import Buffers, Effect, Pass
 
 
 @njit(cache=True, parallel=True)
@@ -161,3 +162,39 @@ def apply_shift(nb, x, dr):
         x[i, 0] += dr[i, 0]
         x[i, 1] += dr[i, 1]
         x[i, 2] += dr[i, 2]
+
+
+class ParticleShifting(Pass):
+    """Lind et al. 2012 particle shifting, after the integration (a deviation from the
+    paper: see the module docstring)."""
+
+    name = "particle_shifting"
+
+    def __init__(self, coefficient: float, threshold: float, max_shift: float):
+        self.coefficient = float(coefficient)
+        self.threshold = float(threshold)
+        self.max_shift = float(max_shift)
+        self.buf = Buffers(grad_c=(3,), dr=(3,))
+
+    def run(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        # the neighbour lists of this step: positions moved by v dt since, << H
+        concentration_gradient(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.volume,
+                               ctx.start, ctx.index, b.grad_c)
+        shift_displacements(ctx.kernels.value, ctx.H, ctx.h, self.coefficient, self.threshold,
+                            self.max_shift, s.n_boundary, s.x, s.volume, s.kind, b.grad_c,
+                            ctx.start, ctx.index, b.dr)
+        apply_shift(s.n_boundary, s.x, b.dr)
+
+
+def build(scene, asm, earlier):
+    ps = scene.physics.particle_shifting
+    return [ParticleShifting(ps.coefficient, ps.surface_threshold, ps.max_shift)]
+
+
+EFFECT = Effect(
+    "particle_shifting", passes={"particle_shifting": "after_integrate"},
+    table="physics.particle_shifting", build=build, requires=("density",),
+    reads=("x", "volume", "kind"), writes=("x",), context_reads=("start", "index"),
+    doc="Lind et al. 2012 particle shifting, after the integration")

@@ -8,7 +8,9 @@ forces equal those of running both passes to round-off (a relative 4e-14; not bi
 bit, because LLVM vectorizes the loop bodies, ``kernels.PAIR_FASTMATH``, with other fused
 multiply-adds: ``tests/test_pressure.py``). What it saves is the second pass over the neighbour
 lists: loading the neighbours, their positions and the kernel gradient once instead of
-twice. The step uses it whenever a scene has both effects.
+twice. The step uses it whenever a scene has both effects and the plain pair pressure
+(:data:`FUSION`); the viscosity then follows the two, where otherwise it comes between
+them (a different order of summation).
 """
 from __future__ import annotations
 
@@ -19,7 +21,10 @@ from numba import njit, prange
 
 from ..kernels import _R_EPS, PAIR_FASTMATH, dw
 from ..neighbors.cell_list import row_blocks
+from .artificial_viscosity_monaghan1992 import ArtificialViscosity
 from .boundary_akinci2012 import neighbour_velocity
+from .effect import Fusion, Pass
+from .pressure_wcsph import PressureForce
 
 
 def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
@@ -108,3 +113,31 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
             force[i, 0] -= mi * ax
             force[i, 1] -= mi * ay
             force[i, 2] -= mi * az
+
+
+class PressureAndArtificialViscosity(Pass):
+    """The pressure and artificial-viscosity forces in one traversal of the neighbour lists
+    (the two passes one after the other, to round-off)."""
+
+    name = "pressure_and_artificial_viscosity"
+
+    def __init__(self, pressure: PressureForce, av: ArtificialViscosity):
+        self.pressure = pressure
+        self.av = av
+
+    def run(self, ctx):
+        s = ctx.state
+        pressure_and_viscosity_force(ctx.kernels.gradient, ctx.H, self.av.alpha, self.av.c,
+                                     s.n_boundary, s.x, s.v, s.mass, s.density,
+                                     s.rest_density, s.volume, s.pressure, ctx.start,
+                                     ctx.index, s.force, ctx.blocks)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        return (tuple(self.pressure.dt_limits(ctx, v_max, a_max))
+                + tuple(self.av.dt_limits(ctx, v_max, a_max)))
+
+
+#: the costliest pair of force loops, in one traversal; the density-weighted pressure
+#: (a subclass) is not fused
+FUSION = Fusion(PressureAndArtificialViscosity.name, PressureForce, ArtificialViscosity,
+                PressureAndArtificialViscosity)

@@ -63,6 +63,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor
+from .effect import Effect, Pass
 
 LINEAR = 0
 TAIT = 1
@@ -180,3 +181,79 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
         force[i, 0] -= vi * fx
         force[i, 1] -= vi * fy
         force[i, 2] -= vi * fz
+
+
+class EquationOfState(Pass):
+    name = "eos"
+
+    def __init__(self, eos: str, c: float, gamma: float, clamp: bool,
+                 stiffness_density: float = 0.0):
+        self.eos = EOS_MODELS[eos]
+        self.c2 = c * c
+        self.gamma = float(gamma)
+        self.clamp = bool(clamp)
+        self.stiffness_density = float(stiffness_density)
+
+    def run(self, ctx):
+        s = ctx.state
+        equation_of_state(self.eos, self.c2, self.gamma, self.clamp, s.n_boundary, s.density,
+                          s.rest_density, s.pressure, self.stiffness_density)
+
+
+class PressureForce(Pass):
+    name = "pressure"
+
+    def __init__(self, c: float):
+        self.c = float(c)
+
+    def run(self, ctx):
+        s = ctx.state
+        pressure_force(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.volume, s.pressure,
+                       ctx.start, ctx.index, s.force)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        # physics.md §4.2's graphics form divides by c (1 + 0.6 alpha) as well: left out,
+        # as in PySPH's cfl h / (c + v). At the shipped alpha <= 0.1 that factor is at most
+        # 6%; at large alpha the artificial viscosity's own viscous limit binds (alpha >
+        # 3.1); the hard cases at alpha = 2 (tests/test_hard_cases.py) run at up to 2.2x
+        # that form's step and stay stable.
+        return (("acoustic_cfl", ctx.rule.cfl * ctx.h / (self.c + v_max)),)
+
+
+class PressureForceDensityWeighted(PressureForce):
+    """Eq. (6) with Adami et al. 2013's density-weighted pair pressure between fluids of
+    different rest density (``physics.pressure.interface``); built only for scenes with
+    two or more fluid densities, so one-fluid scenes run :class:`PressureForce`."""
+
+    def run(self, ctx):
+        s = ctx.state
+        pressure_force_density_weighted(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x,
+                                        s.volume, s.pressure, s.rest_density, s.kind,
+                                        ctx.start, ctx.index, s.force)
+
+
+def build(scene, asm, earlier):
+    """The equation of state and the pressure force of the scene's materials."""
+    pr = scene.physics.pressure
+    c = asm.c
+    used = {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
+    rho = [m.density for m in scene.materials if m.name in used]
+    stiff, c_fast = 0.0, c
+    if pr.multiphase == "same_stiffness" and len(set(rho)) > 1:
+        # one stiffness rho_max c^2 for all: the lightest material's sound speed is
+        # c sqrt(rho_max / rho_min), and it sets the acoustic limit
+        stiff = max(rho)
+        c_fast = c * math.sqrt(max(rho) / min(rho))
+    eos = EquationOfState(pr.eos, c, pr.tait_exponent, pr.negative_pressure == "clamp", stiff)
+    fluid_rho = {m.density for m in scene.materials if m.name in used and m.kind == "fluid"}
+    if pr.interface == "density_weighted" and len(fluid_rho) > 1:
+        return [eos, PressureForceDensityWeighted(c_fast)]
+    return [eos, PressureForce(c_fast)]
+
+
+EFFECT = Effect(
+    "pressure", passes={"eos": "eos", "pressure": "forces"}, table="physics.pressure",
+    build=build, requires=("density",),
+    reads=("x", "volume", "density", "rest_density", "pressure", "kind"),
+    writes=("pressure", "force"), context_reads=("start", "index"),
+    doc="WCSPH equation of state and pressure force, Eq. (6)")

@@ -22,9 +22,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from ..kernels import POLY6, grad_factor, laplacian, w
+from .effect import Buffers, Effect, Pass
+from .surface_tension_paper import capillary_limit
 
 
 @njit(cache=True, parallel=True)
@@ -65,3 +68,45 @@ def mueller_force(H, h, threshold, nb, x, volume, phase, sigma_air, start, index
             force[i, 2] += s * nz
         else:
             kappa[i] = 0.0
+
+
+class SurfaceTensionMueller(Pass):
+    """Paper Eq. (8), Müller 2003's colour-field CSF."""
+
+    name = "surface_tension"
+
+    def __init__(self, sigma_air, threshold: float, capillary_dt: float):
+        self.sigma_air = np.asarray(sigma_air, dtype=np.float64)
+        self.threshold = float(threshold)
+        self.capillary_dt = float(capillary_dt)
+        self.buf = Buffers(colour=(), kappa=())
+
+    def run(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        mueller_force(ctx.H, ctx.h, self.threshold, s.n_boundary, s.x, s.volume, s.phase,
+                      self.sigma_air, ctx.start, ctx.index, b.colour, b.kappa, s.force)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        return (("capillary", self.capillary_dt),)
+
+    def frame_fields(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        m = s.moving
+        return {"colour": b.colour[m].astype(np.float32),
+                "curvature": b.kappa[m].astype(np.float32)}
+
+
+def build(scene, asm, earlier):
+    sigma_air, _, dt_cap = capillary_limit(scene, asm)
+    return [SurfaceTensionMueller(sigma_air, scene.physics.surface_tension.normal_threshold,
+                                  dt_cap)]
+
+
+EFFECT = Effect(
+    "surface_tension_mueller2003", passes={"surface_tension": "forces"},
+    table="physics.surface_tension",
+    when=lambda scene, asm: scene.physics.surface_tension.model == "mueller2003",
+    build=build, requires=("density",), reads=("x", "volume", "phase"), writes=("force",),
+    context_reads=("start", "index"), doc="Müller 2003 colour-field surface tension, Eq. (8)")

@@ -145,6 +145,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor, w
+from .effect import Buffers, Effect, Pass
 
 #: |sum_j x_ij . grad W_ij V_j| below which the curvature is set to 0 (full neighbourhood: 3)
 _DEN_MIN = 1e-3
@@ -544,3 +545,100 @@ def coefficient_tables(materials, pairs):
         a, b = names.index(p.materials[0]), names.index(p.materials[1])
         sigma_pair[a, b] = sigma_pair[b, a] = p.coefficient
     return sigma_air, sigma_pair
+
+
+def capillary_limit(scene, asm):
+    """``(sigma_air, sigma_pair, dt)``: the scene's coefficient tables and the capillary
+    time step of the lightest material that has a tension."""
+    st = scene.physics.surface_tension
+    sigma_air, sigma_pair = coefficient_tables(scene.materials, st.pairs)
+    involved = [m.density for k, m in enumerate(scene.materials)
+                if sigma_air[k] > 0.0 or sigma_pair[k].max() > 0.0]
+    sigma_max = max(float(sigma_air.max()), float(sigma_pair.max()))
+    dt_cap = capillary_time_step(scene.simulation.time_step.capillary_factor, min(involved),
+                                 asm.h, sigma_max)
+    return sigma_air, sigma_pair, dt_cap
+
+
+class SurfaceTensionPaper(Pass):
+    """Paper Eqs. (9)-(12): colour gradient and normals (this pass), then curvature and force."""
+
+    name = "surface_normal"
+
+    def __init__(self, sigma_air, sigma_pair, threshold: float, capillary_dt: float):
+        self.sigma_air = np.asarray(sigma_air, dtype=np.float64)
+        self.sigma_pair = np.asarray(sigma_pair, dtype=np.float64)
+        self.threshold = float(threshold)
+        self.capillary_dt = float(capillary_dt)
+        self.buf = Buffers(grad_c=(3,), stress_dir=(3,), normal=(3,), reliable=(),
+                           kappa=(), vol=(), delta=(), area_norm=(), normal_s=(3,), weight=())
+        self.normal_smoothing = False  # set by SurfaceCurvature
+
+    def run(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        colour_volume(s.n_boundary, s.volume, s.mass, s.rest_density, b.vol)
+        colour_gradient(ctx.kernels.gradient, ctx.H, ctx.h, self.threshold, s.n_boundary, s.x,
+                        b.vol, s.density, s.phase, self.sigma_air, self.sigma_pair,
+                        ctx.start, ctx.index, b.grad_c, b.stress_dir, b.normal, b.reliable,
+                        b.weight, b.delta)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        return (("capillary", self.capillary_dt),)
+
+    def frame_fields(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        normal = b.normal_s if self.normal_smoothing else b.normal
+        m = s.moving
+        return {"normal": normal[m].astype(np.float32),
+                "curvature": b.kappa[m].astype(np.float32)}
+
+
+class SurfaceCurvature(Pass):
+    """Eq. (12): reproducing-divergence curvature of the normals, and the CSF force."""
+
+    name = "surface_curvature"
+
+    def __init__(self, normals: SurfaceTensionPaper, smoothing: bool, normal_smoothing: bool):
+        self.normals = normals
+        self.smoothing = bool(smoothing)
+        self.normal_smoothing = normals.normal_smoothing = bool(normal_smoothing)
+        self.buf = Buffers(kappa_raw=())
+
+    def run(self, ctx):
+        s = ctx.state
+        b = self.normals.buf.views(s)
+        normal = b.normal
+        if self.normal_smoothing:
+            smoothed_normals(ctx.kernels.value, ctx.H, s.n_boundary, s.x, b.vol, s.phase,
+                             b.reliable, b.weight, b.normal, ctx.start, ctx.index, b.normal_s)
+            normal = b.normal_s
+        if not self.smoothing:
+            curvature_force(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, b.vol, s.phase,
+                            normal, b.reliable, b.weight, b.stress_dir, b.delta, ctx.start,
+                            ctx.index, b.kappa, b.area_norm, s.force)
+            return
+        raw = self.buf.views(s).kappa_raw
+        curvature_force(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, b.vol, s.phase,
+                        normal, b.reliable, b.weight, b.stress_dir, b.delta, ctx.start,
+                        ctx.index, raw, b.area_norm, s.force, False)
+        smoothed_curvature_force(ctx.kernels.value, ctx.H, s.n_boundary, s.x, b.vol, s.phase,
+                                 b.reliable, b.weight, raw, normal, b.stress_dir, b.area_norm,
+                                 ctx.start, ctx.index, b.kappa, s.force)
+
+
+def build(scene, asm, earlier):
+    st = scene.physics.surface_tension
+    sigma_air, sigma_pair, dt_cap = capillary_limit(scene, asm)
+    normals = SurfaceTensionPaper(sigma_air, sigma_pair, st.normal_threshold, dt_cap)
+    return [normals, SurfaceCurvature(normals, st.curvature_smoothing, st.normal_smoothing)]
+
+
+EFFECT = Effect(
+    "surface_tension_paper", passes={"surface_normal": "forces", "surface_curvature": "forces"},
+    table="physics.surface_tension",
+    when=lambda scene, asm: scene.physics.surface_tension.model == "paper_eq10",
+    build=build, requires=("density",),
+    reads=("x", "volume", "mass", "rest_density", "density", "phase"), writes=("force",),
+    context_reads=("start", "index"), doc="the paper's surface tension, Eqs. (9)-(12)")

@@ -31,6 +31,7 @@ from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, laplacian
 from .boundary_akinci2012 import neighbour_velocity
+from .effect import Effect, Pass
 
 
 def max_effective_viscosity(rest_density, mu) -> float:
@@ -79,3 +80,30 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
         force[i, 0] += vi * fx
         force[i, 1] += vi * fy
         force[i, 2] += vi * fz
+
+
+class Viscosity(Pass):
+    name = "viscosity"
+
+    def __init__(self, nu_max: float):
+        self.nu_max = float(nu_max)
+
+    def run(self, ctx):
+        s = ctx.state
+        viscosity_force(ctx.kernels.laplacian, ctx.kernels.gradient, ctx.H, s.n_boundary, s.x,
+                        s.v, s.volume, s.viscosity, ctx.start, ctx.index, s.force)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        # nu_max: the largest effective kinematic viscosity (mu_a + mu_b) / (2 rho_a) of
+        # Eq. (7) over the materials present (max_effective_viscosity); it does not bind
+        # in any shipped scene (duck_float: 2e-3 s against the acoustic 1.8e-4 s).
+        if self.nu_max > 0.0:
+            return (("viscous", ctx.rule.viscous_factor * ctx.h * ctx.h / self.nu_max),)
+        return ()
+
+
+EFFECT = Effect(
+    "viscosity", passes={"viscosity": "forces"}, table="physics.viscosity",
+    build=lambda scene, asm, earlier: [Viscosity(asm.nu_max)], requires=("density",),
+    reads=("x", "v", "volume", "viscosity"), writes=("force",),
+    context_reads=("start", "index"), doc="physical viscosity, Eq. (7)")
