@@ -150,14 +150,13 @@ class Simulation:
 
         Emitted water is stored in the order it left the nozzle, and splashing water mixes,
         so after a while a particle's neighbours sit anywhere in memory and every pair loop
-        waits on the cache: without the renumbering a step took 1.06x as long on both duck
-        scenes (1 thread, CPU time, restored states; 2 threads, ``paper_table.py --ab``:
-        1.17x and 1.08x per frame; benchmarks/README.md). Solids keep their slots (their
-        rest configuration and held particles are indices) and walls never move. The
-        permutation is a function of the positions alone (a stable sort by cell), made
-        where the run could be resumed, so it is the same for any thread count and in a
-        resumed run; sums over neighbours change order, so results change at round-off
-        level only (tests/test_cell_order.py)."""
+        waits on the cache: without the renumbering every step of the duck scenes takes
+        longer (``paper_table.py --ab`` measures it; benchmarks/README.md). Solids keep
+        their slots (their rest configuration and held particles are indices) and walls
+        never move. The permutation is a function of the positions alone (a stable sort by
+        cell), made where the run could be resumed, so it is the same for any thread count
+        and in a resumed run; sums over neighbours change order, so results change at
+        round-off level only (tests/test_cell_order.py)."""
         s = self.state
         nb = s.n_boundary
         slots = nb + np.flatnonzero(s.kind[nb:] == Kind.FLUID)
@@ -228,7 +227,7 @@ class Run:
         self.failure = None
         self.fingerprint = checkpoint.fingerprint(sim.scene, sim.asm)  # the t = 0 state
         # what each mesh body was sampled from, so that `sphsolid mesh` can tell an
-        # edited mesh file from the run's (review, session 14)
+        # edited mesh file from the run's
         self.mesh_files = mesh_file_digests(sim.scene)
         self.first = 0          # first frame this run writes
         self.resumes: list[dict] = []
@@ -302,10 +301,10 @@ class Run:
         if self.writer is not None:
             extra = {}
             for p in self.sim.passes:
-                extra.update(p.frame_fields(self.sim))
+                extra.update(p.frame_fields(self.sim.ctx))
             self.writer.write(k, self.sim.t, self.sim.state, extra)
-        # listed once its file is there: a stop while the file was written counted it in
-        # run.json and the exit message (review, session 14)
+        # listed once its file is there, so that a stop while the file is written does
+        # not count it in run.json and the exit message
         self.frames.append(rec)
         self.save_record()
         checkpoint.write(self.out / checkpoint.NAME, self.sim, k, self.frames,
@@ -350,7 +349,7 @@ class Run:
             raise
         except KeyboardInterrupt:
             self.status = "interrupted"
-            with interrupt.deferred():  # a second Ctrl-C left status "running" (review, s. 14)
+            with interrupt.deferred():  # a second Ctrl-C must not leave status "running"
                 self.save_record()
             raise
         self.status = "completed"

@@ -311,8 +311,8 @@ class ElasticStress(Pass):
         # compressive waves run at about sqrt(c^2 + c_p^2), not max(c, c_p) as the acoustic
         # and elastic limits take together: the effective CFL number is then up to 1.16 x
         # 0.4 = 0.46 (duck_float; duck_sink 1.13x, duck_stream 1.05x). Kept, as it runs
-        # stable: at 0.6 the duck scenes ran whole without trouble (README, Performance),
-        # and the sum would cost duck_sink 13% more steps.
+        # stable: the duck scenes run whole at a CFL number of 0.6 too, and the sum would
+        # cost duck_sink 13% more steps.
         return (("elastic", ctx.rule.cfl * ctx.h / (self.p_wave + v_max)),)
 
 

@@ -15,15 +15,16 @@ changes, the same particles stay on the surface, spread) gives +0.23 to +0.75 of
 Rayleigh's restoring force, with the wrong sign; the tangential part alone (still a
 sphere, the outer layer bunched at the poles) gives -0.75 to -1.33 of it. The packing
 follows the flow and lags the shape, so the force feeds the mode (issue 4). Shifting
-was meant to keep the arrangement uniform so that the force follows the shape. Measured
+is meant to keep the arrangement uniform so that the force follows the shape. Measured
 at R/d = 10 with coefficient 0.2, from a lattice sphere given the l = 2 potential flow:
 the drop oscillates but with a period 13-14% short of Rayleigh's, and whether the
 amplitude decays (-0.7 1/s) or grows (+1.5 1/s) depends on the axis of the same start
 (the run is chaotic); the static drop's parasitic speeds rise from 2e-3 to 5e-2 m/s and
 its Young-Laplace jump from +1.7% to +23%. It does not make the force per unit area
-independent of the packing, which is what the mode needs. No shipped scene uses it. All
-of this was measured before ``surface_tension_paper`` gave each particle the interface
-area it stands for (step 4 of its docstring), which fixed the mode without shifting.
+independent of the packing, which is what the mode needs. No shipped scene uses it. These
+figures are of the colour-gradient force without the interface area each particle
+stands for; ``surface_tension_paper`` gives it that area (step 4 of its docstring), which
+holds the mode without shifting.
 
 The law (Lind et al. 2012, Fick's law with the particle concentration C):
 

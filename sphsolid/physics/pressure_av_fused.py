@@ -54,8 +54,8 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
             ay = 0.0
             az = 0.0
             pi = pressure[i]
-            # particle i's fields as scalars: the vectorized loop then holds them in registers
-            # (measured 12% faster than reading them in the loop)
+            # particle i's fields as scalars: the vectorized loop then holds them in registers,
+            # which is faster than reading them in the loop
             xi = x[i, 0]
             yi = x[i, 1]
             zi = x[i, 2]
@@ -73,8 +73,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 # the pair terms of pressure_pair, approach and viscosity_pair, and
                 # kernels.grad_factor, written out here with each neighbour field loaded once
                 # and i itself (r = 0) given g = 0 by selects: called through those helpers
-                # this loop ran 10% slower (2.26 against 2.03 ms on duck_stream restored at
-                # t = 2.5 s, 1 thread), with the same sums to 4e-16. ``tests/test_pressure.py``
+                # the loop is slower, with the same sums to 4e-16. ``tests/test_pressure.py``
                 # holds it to the two passes.
                 r = math.sqrt(r2)
                 near = r < _R_EPS * H
@@ -100,7 +99,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 sv = mj * (-(nu0 / a) * vx / b) * g  # m_j Pi_ij grad_factor
                 sv = 0.0 if near else sv
                 # receding pairs (vx >= 0) get weight 0 by a select, not a branch that goes
-                # either way (15% faster, same sums)
+                # either way (faster, the same sums)
                 sv = sv if vx < 0.0 else 0.0
                 ax += sv * ex
                 ay += sv * ey

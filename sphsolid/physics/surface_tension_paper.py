@@ -119,8 +119,8 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
      surface-energy test (``tests/test_surface_tension.py``, within 20%) passing on
      staircase surfaces (0.4 gives +22.5% at s = -0.1). Rayleigh period at R/d = 10 (the
      validation test): -0.6% (delta = 0.3 d), -2.5% (0.4 d), -4.5% (0.5 d). Without the
-     factor (measured before the reliability ramp) the relaxed sphere's radial l = 2
-     force was -0.78 K eps and the period from it +16%.
+     factor (and without the reliability ramp) the relaxed sphere's radial l = 2 force
+     is -0.78 K eps and the period from it +16%.
 
    A drop is pushed inward and its pressure rises by 2 sigma / R (Young-Laplace). For a
    single coefficient this is ``a = -sigma kappa |grad C| n_out / rho`` of physics.md §7.4
