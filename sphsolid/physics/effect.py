@@ -12,6 +12,9 @@ SPlisHSPlasH's one-line registrations (``NonPressureForceRegistration.cpp``) and
 Passes talk to each other only through the state and the context: the neighbour pass
 sets ``start``/``index``/``blocks``, the time-step pass sets ``dt``, the simulation keeps
 the clock (``t``, ``t_next_frame``, ``steps``). Work arrays of one pass stay on the pass.
+The set-up fields (:data:`SETUP_FIELDS`: the state, kernels, H, h, the time-step rule and
+the cell list) are there for every pass; an effect declares the other context fields it
+reads and those it writes.
 """
 from __future__ import annotations
 
@@ -60,6 +63,12 @@ class StepContext:
 
 #: The names of the context's fields (what an effect may declare it reads or writes).
 CONTEXT_FIELDS = tuple(f.name for f in fields(StepContext))
+
+#: The context's fields that are set once, at set-up: every pass may read them.
+SETUP_FIELDS = ("state", "kernels", "H", "h", "rule", "cells")
+
+#: The context's fields the simulation keeps (the clock).
+CLOCK_FIELDS = ("t", "t_next_frame", "steps")
 
 
 class Unstable(Exception):
@@ -128,7 +137,7 @@ class Effect:
     is set in the scene (not None, not empty) and ``when(scene, asm)`` holds, if given; an
     ``on_demand`` effect is on only when an effect that is on ``requires`` it. ``reads``
     and ``writes`` name particle fields (``state.FIELDS``); ``context_reads`` and
-    ``context_writes`` name :class:`StepContext` fields."""
+    ``context_writes`` name :class:`StepContext` fields besides :data:`SETUP_FIELDS`."""
 
     name: str
     passes: Mapping[str, str]

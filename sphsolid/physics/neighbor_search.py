@@ -25,5 +25,5 @@ class Neighbors(Pass):
 EFFECT = Effect(
     "neighbors", passes={"neighbors": "neighbors"}, on_demand=True,
     build=lambda scene, asm, earlier: [Neighbors()],
-    reads=("x",), context_reads=("cells",), context_writes=("start", "index", "blocks"),
+    reads=("x",), context_writes=("start", "index", "blocks"),
     doc="the neighbour lists, for the effects that require them")

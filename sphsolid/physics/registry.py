@@ -3,7 +3,9 @@ stage (the stages themselves run in ``effect.STAGES`` order).
 
 ``step.build_passes`` builds the passes of the effects a scene calls for, and of the
 effects those require, and nothing else. Adding an effect is one module that declares an
-``EFFECT`` (``effect.Effect``) and one line here: ``docs/effects.md``.
+``EFFECT`` (``effect.Effect``) and one line here: ``docs/effects.md``. An effect whose
+passes limit the time step comes before the integrator, whose time step takes its limits
+from the passes built before it.
 """
 from __future__ import annotations
 
