@@ -121,16 +121,16 @@ class Simulation:
             t0 = time.perf_counter()
             p.run(ctx)
             timers[p.name] += time.perf_counter() - t0
-        if self.dt_limit == "frame":
-            self.t = self.t_next_frame  # land exactly on the frame time
+        if ctx.dt_limit == "frame":
+            ctx.t = ctx.t_next_frame  # land exactly on the frame time
         else:
-            self.t += self.dt
-        self.steps += 1
+            ctx.t += ctx.dt
+        ctx.steps += 1
         st = self.dt_stats
-        st["min"] = min(st["min"], self.dt)
-        st["max"] = max(st["max"], self.dt)
-        st["sum"] += self.dt
-        st["limits"][self.dt_limit] = st["limits"].get(self.dt_limit, 0) + 1
+        st["min"] = min(st["min"], ctx.dt)
+        st["max"] = max(st["max"], ctx.dt)
+        st["sum"] += ctx.dt
+        st["limits"][ctx.dt_limit] = st["limits"].get(ctx.dt_limit, 0) + 1
 
     def advance_to(self, t_end: float) -> None:
         # a fresh neighbour superset at every frame start, where a resumed run starts too:
