@@ -37,15 +37,17 @@ def shipped(name, overrides=()):
 
 
 def coasting(tmp_path):
-    """One moving particle with no gravity and no pair physics: the body force, the clock
-    and what a test adds."""
+    """One fluid particle, far from the walls and with no gravity: it has no neighbour but
+    itself, so its pressure force is 0 and it coasts; the passes are the pressure's, the
+    body force, the clock and what a test adds."""
     data = {"simulation": {"end_time": 0.3, "fps": 30, "particle_spacing": 0.02,
                            "gravity": [0.0, 0.0, 0.0]},
             "container": {"type": "box", "lower": [0.0] * 3, "upper": [0.4] * 3},
             "materials": [{"name": "water", "density": 1000.0}],
             "bodies": [{"name": "puck", "material": "water", "shape": "box",
                         "lower": [0.1, 0.2, 0.2], "upper": [0.12, 0.22, 0.22],
-                        "velocity": [0.1, 0.05, -0.02]}]}
+                        "velocity": [0.1, 0.05, -0.02]}],
+            "physics": {"pressure": {}}}
     p = tmp_path / "coasting.toml"
     p.write_text(tomli_w.dumps(data), encoding="utf-8")
     scene = load_scene(p)
@@ -164,17 +166,18 @@ def test_one_module_and_one_registry_line_add_an_effect_with_the_expected_physic
         tmp_path, monkeypatch):
     """The example damping on a lone particle coasting without gravity: v(t) = v0
     exp(-t / tau), to 1e-12 relative (the factors exp(-dt / tau) of the steps multiply to
-    exp(-t / tau) up to round-off in ~60 steps); without the line, v stays v0 exactly."""
+    exp(-t / tau) up to round-off); without the line, v stays v0 exactly."""
     scene, asm = coasting(tmp_path)
     nb = asm.state.n_boundary
     assert asm.state.n - nb == 1
     v0 = asm.state.v[nb].copy()
     with_damping(monkeypatch)
     sim = Simulation(scene, asm)
-    assert sim.pass_names == ["body_force", "time_step", "integrate", "damping"]
+    assert sim.pass_names == ["neighbors", "density", "eos", "body_force", "pressure",
+                              "time_step", "integrate", "damping"]
     sim.refresh_fields()
     tau = _example_damping.TAU
-    for k, t in enumerate(simulation.frame_times(0.3, 30)[1:], 1):
+    for t in simulation.frame_times(0.3, 30)[1:]:
         sim.advance_to(t)
         assert sim.t == t
         np.testing.assert_allclose(asm.state.v[nb], v0 * math.exp(-t / tau), rtol=1e-12)
