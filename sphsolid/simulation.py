@@ -302,7 +302,7 @@ class Run:
         if self.writer is not None:
             extra = {}
             for p in self.sim.passes:
-                extra.update(p.frame_fields(self.sim.ctx))
+                extra.update(p.frame_fields(self.sim))
             self.writer.write(k, self.sim.t, self.sim.state, extra)
         # listed once its file is there, so that a stop while the file is written does
         # not count it in run.json and the exit message

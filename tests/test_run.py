@@ -310,10 +310,8 @@ def test_only_named_effects_run(tmp_path, capsys):
     assert list(sim.timers) == names
     assert all(sim.timers[k] > 0.0 for k in names)
 
-    # no physics at all: gravity and the clock only, no neighbour search, no density
-    bare = only_p.replace('[physics.pressure]\neos = "linear"\n', "")
-    scene, asm, names = passes_of(tmp_path, bare)
-    assert names == ["body_force", "time_step", "integrate"]
+    # a scene that calls for no pair effect (elasticity alone) has no neighbour search
+    # and no density: tests/test_effect_registry.py
 
 
 # --------------------------------------------------------------------------- fail fast
@@ -541,17 +539,19 @@ def independent_limits(scene, asm, v, f, m):
     return lim
 
 
-def no_physics(text):
-    """The scene without any [physics.*] table: gravity and the clock only."""
-    return text[:text.index("[physics.pressure]")]
+def pressure_only(text):
+    """The scene with its [physics.pressure] table alone (a fluid needs that one)."""
+    return text[:text.index("[physics.viscosity]")]
 
 
 @pytest.mark.parametrize("transform, overrides, binding", [
     (None, [], "acoustic_cfl"),
     (None, ["materials[0].kinematic_viscosity=0.5"], "viscous"),
     (None, ["simulation.time_step.max=1e-4"], "max"),
-    # strong gravity, no pressure: the body-force limit 0.25 sqrt(h / a_max) is the smallest
-    (no_physics, ["simulation.gravity=[0.0, 0.0, -2000.0]"], "force"),
+    # strong gravity and slow sound: the body-force limit 0.25 sqrt(h / a_max) is the
+    # smallest in the first steps
+    (pressure_only, ["simulation.gravity=[0.0, 0.0, -2000.0]",
+                     "physics.pressure.speed_of_sound=5.0"], "force"),
 ], ids=["acoustic", "viscous", "max", "force"])
 def test_time_step_respects_every_limit_and_lands_on_frames(tmp_path, transform, overrides,
                                                             binding):
