@@ -15,16 +15,16 @@ radial part alone (the shape changes, the same particles stay on the surface, sp
 gives +0.23 to +0.75 of Rayleigh's restoring force, with the wrong sign; the tangential
 part alone (still a sphere, the outer layer bunched at the poles) gives -0.75 to -1.33
 of it. The packing follows the flow and lags the shape, so the force feeds the mode
-(issue 4). Shifting
-was meant to keep the arrangement uniform so that the force follows the shape. Measured
-at R/d = 10 with coefficient 0.2, from a lattice sphere given the l = 2 potential flow:
-the drop oscillates but with a period 13-14% short of Rayleigh's, and whether the
+(issue 4). Shifting is meant to keep the arrangement uniform so that the force follows
+the shape. Measured at R/d = 10 with coefficient 0.2, from a lattice sphere given the
+l = 2 potential flow: the drop oscillates but with a period 13-14% short of Rayleigh's, and whether the
 amplitude decays (-0.7 1/s) or grows (+1.5 1/s) depends on the axis of the same start
 (the run is chaotic); the static drop's parasitic speeds rise from 2e-3 to 5e-2 m/s and
 its Young-Laplace jump from +1.7% to +23%. It does not make the force per unit area
-independent of the packing, which is what the mode needs. No shipped scene uses it. All
-of this was measured before ``surface_tension_paper`` gave each particle the interface
-area it stands for (step 4 of its docstring), which fixed the mode without shifting.
+independent of the packing, which is what the mode needs. No shipped scene uses it. These
+figures are of the colour-gradient force without the interface area each particle
+stands for; ``surface_tension_paper`` gives it that area (step 4 of its docstring), which
+holds the mode without shifting.
 
 The law (Lind et al. 2012, Fick's law with the particle concentration C):
 
@@ -68,6 +68,7 @@ import math
 from numba import njit, prange
 
 from ..kernels import grad_factor, w
+from .effect import Buffers, Effect, Pass
 
 
 @njit(cache=True, parallel=True)
@@ -162,3 +163,39 @@ def apply_shift(nb, x, dr):
         x[i, 0] += dr[i, 0]
         x[i, 1] += dr[i, 1]
         x[i, 2] += dr[i, 2]
+
+
+class ParticleShifting(Pass):
+    """Lind et al. 2012 particle shifting, after the integration (a deviation from the
+    paper: see the module docstring)."""
+
+    name = "particle_shifting"
+
+    def __init__(self, coefficient: float, threshold: float, max_shift: float):
+        self.coefficient = float(coefficient)
+        self.threshold = float(threshold)
+        self.max_shift = float(max_shift)
+        self.buf = Buffers(grad_c=(3,), dr=(3,))
+
+    def run(self, ctx):
+        s = ctx.state
+        b = self.buf.views(s)
+        # the neighbour lists of this step: positions moved by v dt since, << H
+        concentration_gradient(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.volume,
+                               ctx.start, ctx.index, b.grad_c)
+        shift_displacements(ctx.kernels.value, ctx.H, ctx.h, self.coefficient, self.threshold,
+                            self.max_shift, s.n_boundary, s.x, s.volume, s.kind, b.grad_c,
+                            ctx.start, ctx.index, b.dr)
+        apply_shift(s.n_boundary, s.x, b.dr)
+
+
+def build(scene, asm, earlier):
+    ps = scene.physics.particle_shifting
+    return [ParticleShifting(ps.coefficient, ps.surface_threshold, ps.max_shift)]
+
+
+EFFECT = Effect(
+    "particle_shifting", passes={"particle_shifting": "after_integrate"},
+    table="physics.particle_shifting", build=build, requires=("density",),
+    reads=("x", "volume", "kind"), writes=("x",), context_reads=("start", "index"),
+    doc="Lind et al. 2012 particle shifting, after the integration")

@@ -8,7 +8,9 @@ forces equal those of running both passes to round-off (a relative 4e-14; not bi
 bit, because LLVM vectorizes the loop bodies, ``kernels.PAIR_FASTMATH``, with other fused
 multiply-adds: ``tests/test_pressure.py``). What it saves is the second pass over the neighbour
 lists: loading the neighbours, their positions and the kernel gradient once instead of
-twice. The step uses it whenever a scene has both effects.
+twice. The step uses it whenever a scene has both effects and the plain pair pressure
+(:data:`FUSION`); the viscosity then follows the two, where otherwise it comes between
+them (a different order of summation).
 """
 from __future__ import annotations
 
@@ -19,7 +21,10 @@ from numba import njit, prange
 
 from ..kernels import _R_EPS, PAIR_FASTMATH, dw
 from ..neighbors.cell_list import row_blocks
+from .artificial_viscosity_monaghan1992 import ArtificialViscosity
 from .boundary_akinci2012 import neighbour_velocity
+from .effect import Fusion, Pass
+from .pressure_wcsph import PressureForce
 
 
 def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
@@ -49,8 +54,8 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
             ay = 0.0
             az = 0.0
             pi = pressure[i]
-            # particle i's fields as scalars: the vectorized loop then holds them in registers
-            # (measured 12% faster than reading them in the loop)
+            # particle i's fields as scalars: the vectorized loop then holds them in registers,
+            # which is faster than reading them in the loop
             xi = x[i, 0]
             yi = x[i, 1]
             zi = x[i, 2]
@@ -68,8 +73,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 # the pair terms of pressure_pair, approach and viscosity_pair, and
                 # kernels.grad_factor, written out here with each neighbour field loaded once
                 # and i itself (r = 0) given g = 0 by selects: called through those helpers
-                # this loop ran 10% slower (2.26 against 2.03 ms on duck_stream restored at
-                # t = 2.5 s, 1 thread), with the same sums to 4e-16. ``tests/test_pressure.py``
+                # the loop is slower, with the same sums to 4e-16. ``tests/test_pressure.py``
                 # holds it to the two passes.
                 r = math.sqrt(r2)
                 near = r < _R_EPS * H
@@ -95,7 +99,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 sv = mj * (-(nu0 / a) * vx / b) * g  # m_j Pi_ij grad_factor
                 sv = 0.0 if near else sv
                 # receding pairs (vx >= 0) get weight 0 by a select, not a branch that goes
-                # either way (15% faster, same sums)
+                # either way (faster, the same sums)
                 sv = sv if vx < 0.0 else 0.0
                 ax += sv * ex
                 ay += sv * ey
@@ -108,3 +112,31 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
             force[i, 0] -= mi * ax
             force[i, 1] -= mi * ay
             force[i, 2] -= mi * az
+
+
+class PressureAndArtificialViscosity(Pass):
+    """The pressure and artificial-viscosity forces in one traversal of the neighbour lists
+    (the two passes one after the other, to round-off)."""
+
+    name = "pressure_and_artificial_viscosity"
+
+    def __init__(self, pressure: PressureForce, av: ArtificialViscosity):
+        self.pressure = pressure
+        self.av = av
+
+    def run(self, ctx):
+        s = ctx.state
+        pressure_and_viscosity_force(ctx.kernels.gradient, ctx.H, self.av.alpha, self.av.c,
+                                     s.n_boundary, s.x, s.v, s.mass, s.density,
+                                     s.rest_density, s.volume, s.pressure, ctx.start,
+                                     ctx.index, s.force, ctx.blocks)
+
+    def dt_limits(self, ctx, v_max, a_max):
+        return (tuple(self.pressure.dt_limits(ctx, v_max, a_max))
+                + tuple(self.av.dt_limits(ctx, v_max, a_max)))
+
+
+#: the costliest pair of force loops, in one traversal; the density-weighted pressure
+#: (a subclass) is not fused
+FUSION = Fusion(PressureAndArtificialViscosity.name, PressureForce, ArtificialViscosity,
+                PressureAndArtificialViscosity)
