@@ -805,7 +805,7 @@ def test_solid_without_pressure_is_valid(write, capsys):
     path = write(scene_text(materials=solid, bodies=BODY.replace('"water"', '"jelly"'),
                             pressure="", extra="[physics.elasticity]\n"))
     rc, out, err = run_cli(capsys, "validate", path)
-    assert rc == EXIT_OK, err
+    assert rc == ExitCode.OK, err
 
 
 def test_a_colour_outside_0_to_1_is_refused(write, capsys):
