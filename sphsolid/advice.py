@@ -41,6 +41,7 @@ def open_domain_notes(scene, samples: int = 400) -> list[str]:
     notes = []
     for i, e in enumerate(scene.emitters):
         d = np.asarray(e.direction, dtype=float)
+        d = d / np.abs(d).max()  # first, so that the norm of [1e200, 1e200, 0] is finite
         v = e.speed * d / np.linalg.norm(d)
         t = np.linspace(0.0, max(scene.simulation.end_time - e.start, 0.0), samples)
         x = np.asarray(e.center) + np.outer(t, v) + 0.5 * np.outer(t * t, g)
