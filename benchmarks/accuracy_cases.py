@@ -14,19 +14,19 @@ Studies (the reference each one is measured against):
 
 * ``hydrostatic``: ``scenes/hydrostatic_tank.toml`` as a slab 4 particles deep between
   glass walls; the time-averaged pressure against rho0 g depth over the middle 80% of the
-  depth, worst bin, relative to rho0 g H (physics.md §9.1; tests/test_validation.py).
+  depth, worst bin, relative to rho0 g H (physics.md §9.1; tests/physics/test_validation.py).
 * ``dam_break``: ``scenes/dam_break.toml`` as a slab 4 particles deep; the front against
-  Martin & Moyce (1952), worst relative error over their points (tests/test_validation.py).
+  Martin & Moyce (1952), worst relative error over their points (tests/physics/test_validation.py).
 * ``two_fluids``: ``scenes/two_fluids.toml`` as a slab 0.08 m deep; two fluids 1:10 at
   rest: the light fluid's rms speed (largest over the run; exact answer 0) relative to the
   free-fall speed sqrt(2 g 0.15 m).
 * ``cantilever``: ``scenes/elastic_plate.toml`` without its glass walls (container type
   "none"; the beam never touches them); the first-mode period against
-  Euler-Bernoulli, (1.8751/L)^2 t sqrt(E / (12 rho)) (tests/test_validation_solids.py).
+  Euler-Bernoulli, (1.8751/L)^2 t sqrt(E / (12 rho)) (tests/physics/test_validation_solids.py).
 * ``droplet``: ``scenes/droplet.toml``; the l = 2 oscillation period against Rayleigh,
   2 pi / sqrt(8 sigma / (rho R^3)).
 * ``curvature``: ``scenes/droplet.toml`` made a sphere of R = 1 cm with a viscosity of
-  1e-4 m^2/s, as in tests/test_validation_surface_tension.py: the drop relaxes from its
+  1e-4 m^2/s, as in tests/physics/test_validation_surface_tension.py: the drop relaxes from its
   lattice for 0.4 s, then the case's own surface-tension model computes the curvature on
   those particles. Error: |mean kappa_i r_i / 2 - 1| over the particles that have a normal
   (r_i: the distance from the centre, the radius of the sphere through i). Beside it, the
@@ -60,14 +60,14 @@ import numpy as np
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
 # Martin & Moyce 1952, n^2 = 2, as digitised in PySPH's db_exp_data.py (physics.md §9.2),
-# the same points as tests/test_validation.py: (T, Z), T = t sqrt(2 g / a), Z = front / a.
+# the same points as tests/physics/test_validation.py: (T, Z), T = t sqrt(2 g / a), Z = front / a.
 MARTIN_MOYCE = {
     "a=1.125in": [(0.849, 1.245), (1.212, 1.443), (1.602, 1.884), (2.283, 2.689), (2.950, 3.728)],
     "a=2.25in": [(0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995)],
 }
 
 #: largest initial displacement of a perturbed start, in particle spacings: far below
-#: any physical scale, a round-off-sized change (tests/test_hard_cases.py uses the same)
+#: any physical scale, a round-off-sized change (tests/physics/test_hard_cases.py uses the same)
 PERTURB_AMPLITUDE = 1e-9
 
 # the shipped defaults: the paper's operating point (every other knob is the scene's own)
@@ -335,7 +335,7 @@ def run_droplet(case) -> dict:
             "reference_period_s": T_r, "crossings": n, "radius_m": R, **clock.record()}
 
 
-#: the static drop of the curvature study (tests/test_validation_surface_tension.py)
+#: the static drop of the curvature study (tests/physics/test_validation_surface_tension.py)
 DROP_RADIUS = 0.01
 DROP_VISCOSITY = 1e-4  # m^2/s: Ohnesorge number 0.12, settles within the run
 DROP_RELAX = 0.4  # s

@@ -1,4 +1,4 @@
-"""Notes on scene settings that the hard-case suite found unstable (tests/test_hard_cases.py).
+"""Notes on scene settings that the hard-case suite found unstable (tests/physics/test_hard_cases.py).
 
 ``sphsolid validate`` and ``sphsolid run`` print them; they never stop a run. Each note
 names the measured failure and the key that fixes it:

@@ -49,14 +49,14 @@ BROOKSHAW = 10
 #: relies on NaN and inf propagating through the forces) and ``afn`` (approximate sqrt).
 #: Each particle's sum is still made by one thread, in an order fixed by its own neighbour
 #: row (LLVM's vector loop depends on the trip count, not on the thread), so results stay
-#: independent of the thread count (``tests/test_determinism.py``); they may differ in
+#: independent of the thread count (``tests/unit/test_determinism.py``); they may differ in
 #: the last bits between CPUs of different vector widths.
 #:
 #: The lane sums make the density and force passes and a whole step faster than strict
 #: sums; the measured times are in ``docs/performance.md``.
 #:
 #: Stability checked on the hard case that round-off moves most,
-#: the 1:1000 long two-fluid case of ``tests/test_hard_cases.py`` (density-weighted interface,
+#: the 1:1000 long two-fluid case of ``tests/physics/test_hard_cases.py`` (density-weighted interface,
 #: 1 s), over initial positions perturbed by 1e-9 d (seeds 1-21 strict, 1-16 with the
 #: flags): both give the same distribution (calm runs 2.5-4.8% and 2.4-6.8% peak compression,
 #: energy growth at most 0.79% and 0.70%), and both blow up for the same seed 8 (55% and

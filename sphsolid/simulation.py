@@ -153,7 +153,7 @@ class Simulation:
         permutation is a function of the positions alone (a stable sort by cell), made
         where the run could be resumed, so it is the same for any thread count and in a
         resumed run; sums over neighbours change order, so results change at round-off
-        level only (tests/test_cell_order.py)."""
+        level only (tests/unit/test_cell_order.py)."""
         s = self.state
         nb = s.n_boundary
         slots = nb + np.flatnonzero(s.kind[nb:] == Kind.FLUID)

@@ -64,7 +64,7 @@ def row_blocks(start: np.ndarray, nblocks: int | None = None) -> np.ndarray:
     the duck) holds 112,477 pairs and the second (the jet, the splashes) 85,187, so the
     second thread would idle for a quarter of each pair pass. Each row's sum is made either
     way by one thread in its own order, so the results are the same bit for bit for any block
-    count (``tests/test_neighbors.py``)."""
+    count (``tests/unit/test_neighbors.py``)."""
     if nblocks is None:
         nblocks = numba.get_num_threads()
     out = np.empty(max(int(nblocks), 1) + 1, dtype=np.int64)

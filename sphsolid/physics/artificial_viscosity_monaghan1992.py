@@ -108,7 +108,7 @@ class ArtificialViscosity(Pass):
 
 # the base c even with same_stiffness, where the light phase's own sound speed is c
 # sqrt(rho_max / rho_min): the damping there is that much weaker than Monaghan's for that
-# phase (the hard cases with same_stiffness run with it: tests/test_hard_cases.py)
+# phase (the hard cases with same_stiffness run with it: tests/physics/test_hard_cases.py)
 EFFECT = Effect(
     "artificial_viscosity", passes={"artificial_viscosity": "forces"},
     table="physics.artificial_viscosity", requires=("density",),

@@ -13,7 +13,7 @@ H = 2d and two sheets, a fluid particle one spacing above a flat wall sees 1.026
 (physics.md §6.1); at c = 10 v_max that 2.6% is a wall pressure several times the
 hydrostatic pressure of a tank, which lifts the fluid off the floor. We scale every V_b
 by the factor that gives that particle exactly rho0 (computed once per kernel, H/d and
-layer count by :func:`flat_wall_calibration`); ``tests/test_density_boundary.py`` checks it.
+layer count by :func:`flat_wall_calibration`); ``tests/unit/test_density_boundary.py`` checks it.
 
 Safety net (Müller et al. 2003 style collision handling, physics.md §6.1): after each
 step a particle beyond a wall face is put back on the face and its normal velocity into
@@ -23,7 +23,7 @@ wall sheet has tunnelled through the wall and stops the run.
 damped normal velocity: the face lies half a spacing outside the fluid's first lattice
 layer (where the lattice starts), so a clamped particle sits 0.5 d from the first wall
 sheet and the wall's mirrored pressure pushes it back within a step or two; an
-inelastic stop (no reflection) adds no energy. ``tests/test_run.py``
+inelastic stop (no reflection) adds no energy. ``tests/cli/test_run.py``
 (``test_wall_safety_clamp_keeps_a_fast_particle_inside``) covers it. The run stops
 (``escape``) a full layer count of spacings beyond the face, half a spacing past the
 outermost sheet.

@@ -38,7 +38,7 @@ deformation". The paper's §3.2 also says that F_solid-solid "is solved using Eq
 (4)", which read alone would leave solid pairs to the elastic force only. We keep the
 pressure there: a solid particle's P_i is what it pushes its fluid neighbours with, and
 it is set by the same number density (Eq. 5) whoever the neighbours are. The cost of the
-choice, measured in ``tests/test_elasticity.py`` (virial of a compressed block): with the
+choice, measured in ``tests/unit/test_elasticity.py`` (virial of a compressed block): with the
 default clamp of negative pressure the EOS adds to a solid, *in compression only*, a bulk
 stiffness of about ``rho0 c^2`` (0.59 of it on an 11^3 block, whose outer layers are
 below rest density; tension: none). On duck_stream that is 7.2e6 Pa against the duck's

@@ -9,7 +9,7 @@ Why sphsolid has it, and what it does not do. The paper's surface-tension force
 (``surface_tension_paper``) is a function of the particle *arrangement* as well as of the
 shape: each outer-layer particle carries ``V_i |grad C_i|`` of the interface whatever the
 area around it, so the pull per unit area follows the number of outer particles per unit
-area. The l = 2 check of ``tests/test_validation_surface_tension.py`` splits the l = 2
+area. The l = 2 check of ``tests/physics/test_validation_surface_tension.py`` splits the l = 2
 displacement of a relaxed drop (R/d = 10) into its radial and tangential parts: the
 radial part alone (the shape changes, the same particles stay on the surface, spread)
 gives +0.23 to +0.75 of Rayleigh's restoring force, with the wrong sign; the tangential
@@ -44,7 +44,7 @@ with the normal coefficient (their alpha) 0. Deviations, each for a stated reaso
   with i's own gradient the tangential part would vanish identically, and the smoothed
   one is the local mean surface orientation, against which i's own gradient has a
   tangential part where the outer layer is unevenly packed
-  (``tests/test_particle_shifting.py``: a jittered surface layer is spread along it);
+  (``tests/unit/test_particle_shifting.py``: a jittered surface layer is spread along it);
 * "near the surface" is ``|grad C_j| h > surface_threshold`` for i or any moving
   neighbour j (Lind et al. use a divergence-of-position test); the neighbour rule also
   catches the second layer, whose gradient has a normal part that would push it into

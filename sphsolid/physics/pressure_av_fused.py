@@ -6,7 +6,7 @@ Not a model of its own: the pair terms are the two modules' (``pressure_pair``,
 separate accumulators and applied in the same order as the two passes apply them, so the
 forces equal those of running both passes to round-off (a relative 4e-14; not bit for
 bit, because LLVM vectorizes the loop bodies, ``kernels.PAIR_FASTMATH``, with other fused
-multiply-adds: ``tests/test_pressure.py``). What it saves is the second pass over the neighbour
+multiply-adds: ``tests/unit/test_pressure.py``). What it saves is the second pass over the neighbour
 lists: loading the neighbours, their positions and the kernel gradient once instead of
 twice. The step uses it whenever a scene has both effects and the plain pair pressure
 (:data:`FUSION`); the viscosity then follows the two, where otherwise it comes between
@@ -73,7 +73,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 # the pair terms of pressure_pair, approach and viscosity_pair, and
                 # kernels.grad_factor, written out here with each neighbour field loaded once
                 # and i itself (r = 0) given g = 0 by selects: called through those helpers
-                # the loop is slower, with the same sums to 4e-16. ``tests/test_pressure.py``
+                # the loop is slower, with the same sums to 4e-16. ``tests/unit/test_pressure.py``
                 # holds it to the two passes.
                 r = math.sqrt(r2)
                 near = r < _R_EPS * H

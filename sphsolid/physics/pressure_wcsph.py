@@ -20,7 +20,7 @@ tank would settle at twice its hydrostatic pressure. We therefore use
 
     F_i = -V_i sum_j V_j (P_i + P_j) grad_i W_ij,
 
-which is the consistent force (``tests/test_pressure.py`` checks -grad P on a lattice),
+which is the consistent force (``tests/unit/test_pressure.py`` checks -grad P on a lattice),
 antisymmetric in i, j (momentum is conserved) and, with V = 1/delta, the Solenthaler &
 Pajarola 2008 / Hu & Adams form. Walls mirror the pressure of the fluid particle
 (P_b = P_i, Akinci et al. 2012 as in SPlisHSPlasH's WCSPH): ``-2 V_i P_i V_b grad W``.
@@ -30,7 +30,7 @@ Pair pressure between two fluids (``physics.pressure.interface = "density_weight
 feel its neighbour's pressure at full weight: a 1 kg/m^3 particle next to water takes the
 water's pressure noise (a few hundred Pa) divided by its own density, 1000 times the
 water's own acceleration (measured: up to 1.6e3 m/s^2 at t = 0.01 s, 11.5 m/s and 27%
-compression in 0.15 s; tests/test_hard_cases.py::test_two_fluids_1_to_1000). Between two
+compression in 0.15 s; tests/physics/test_hard_cases.py::test_two_fluids_1_to_1000). Between two
 fluids of different rest density we use instead the density-weighted inter-particle
 pressure of Adami, Hu & Adams 2013 ("A transport-velocity formulation for smoothed
 particle hydrodynamics", JCP 241:292, Eq. (7); the multi-phase pair form with particle
@@ -48,11 +48,11 @@ speed for every material it is the acoustic interface pressure (Z_j P_i + Z_i P_
 is conserved exactly), but each pair term departs from the mean's by -(P_i - P_j)(rho_i
 - rho_j)/(rho_i + rho_j), which no internal energy of the number density accounts for,
 so energy is not conserved to the same degree: measured +0.47 to +0.59% of E_ref over 1 s at 1:10, 1:100 and 1:1000 (the mean:
-+0.23 to +0.77%; tests/test_hard_cases.py::test_two_fluids_long). At 1:1000 that holds
++0.23 to +0.77%; tests/physics/test_hard_cases.py::test_two_fluids_long). At 1:1000 that holds
 for most starts only: from the lattice displaced by 1e-9 d, 2 of 21 seeds blow up within
 the second (the light fluid mixes into the water; test_hard_cases.py's
 test_two_fluids_long_1_to_1000_* and the note above them). It is not the default:
-at 1:10 on tests/test_validation.py's slab (d = 0.02 m) the light fluid's rms speed is
+at 1:10 on tests/physics/test_validation.py's slab (d = 0.02 m) the light fluid's rms speed is
 0.148 m/s against the mean's 0.121 (at d = 0.01 m 0.084 against 0.086).
 """
 from __future__ import annotations
@@ -215,7 +215,7 @@ class PressureForce(Pass):
         # physics.md §4.2's graphics form divides by c (1 + 0.6 alpha) as well: left out,
         # as in PySPH's cfl h / (c + v). At the shipped alpha <= 0.1 that factor is at most
         # 6%; at large alpha the artificial viscosity's own viscous limit binds (alpha >
-        # 3.1); the hard cases at alpha = 2 (tests/test_hard_cases.py) run at up to 2.2x
+        # 3.1); the hard cases at alpha = 2 (tests/physics/test_hard_cases.py) run at up to 2.2x
         # that form's step and stay stable.
         return (("acoustic_cfl", ctx.rule.cfl * ctx.h / (self.c + v_max)),)
 

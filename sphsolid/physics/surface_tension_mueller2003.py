@@ -15,7 +15,7 @@ itself. The model is single-phase: each material feels its own ``surface_tension
 against everything else; pair coefficients need the paper's model.
 
 Its known weakness, which the paper sets out to fix, is that lap c from a truncated
-kernel is noisy and biased at the surface (``tests/test_surface_tension.py`` states the
+kernel is noisy and biased at the surface (``tests/unit/test_surface_tension.py`` states the
 curvature error beside the paper model's).
 """
 from __future__ import annotations

@@ -12,7 +12,7 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    The paper's colour, Eq. (9), is 1 on neighbours of *another* phase and 0 on its own,
    with the weight ``rho_i/(rho_i + rho_j)``. That form vanishes at a free surface (there
    are no air particles to be "another phase"), so on its own it gives water no surface
-   tension against air (physics.md §7.4; ``tests/test_surface_tension.py`` shows it is 0
+   tension against air (physics.md §7.4; ``tests/unit/test_surface_tension.py`` shows it is 0
    on a free surface). We therefore use the *own-phase* colour (1 on i's phase, 0 on other
    phases and on empty space), which carries the whole delta function at a free surface,
    and split the gradient exactly into
@@ -29,7 +29,7 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    angle (neither does the paper): a solid's own ``surface_tension`` acts on the solid's
    particles only, and a water-solid pair coefficient makes water bead without giving
    Young's angle. Measured on a 7 mm sessile drop at R/d = 7
-   (``tests/test_validation_surface_tension.py``): sigma_pair = sigma/2 (Young: 120°)
+   (``tests/physics/test_validation_surface_tension.py``): sigma_pair = sigma/2 (Young: 120°)
    beads at an apparent 144°, and with no pair coefficient (Young: 90°) the drop's lowest
    layer spreads as a film under a round drop. At a density ratio of 1:10 the light
    side of an interface carries 1/11 of the delta function and the heavy side 10/11, so
@@ -49,7 +49,7 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    drop released from the lattice stretches: at R/d = 10, about 150 particles became
    reliable within 5 ms, the P2 part of kappa R at the stretched poles jumped from 0.06
    to 0.71 (the shape's: 0.08) and the l = 2 mode lost 60% of its momentum in 10 ms.
-   ``tests/test_surface_tension.py`` shows the force is continuous across the threshold.
+   ``tests/unit/test_surface_tension.py`` shows the force is continuous across the threshold.
 
 3. **Curvature**, the corrected divergence of n, Eqs. (11)-(12). The paper's Eq. (12)
 
@@ -59,7 +59,7 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    included) replaces Eq. (11)'s matrix M = sum_j x_ij (x) grad_i W_ij V_j by tr(M)/d,
    which is right only where M is isotropic. The normals exist only in a band one to two
    particles thick, so M is nearly two-dimensional there and Eq. (12) overestimates the
-   curvature by up to 3/2 (``tests/test_surface_tension.py``, one-layer shell). We invert
+   curvature by up to 3/2 (``tests/unit/test_surface_tension.py``, one-layer shell). We invert
    M in the tangent plane of n_i instead (n does not change along n, so the normal row
    carries no information):
 
@@ -77,14 +77,14 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    particle scale and Eq. (12) reads that roughness as curvature: in the l = 2 drop the
    mean kappa rose from 1.1 to 1.5-2.8 x 2/R and its l = 2 part took the wrong sign;
    with the averaged normals it stays within 1.05-1.35 x 2/R
-   (``tests/test_surface_tension.py``, jittered sphere). One more loop over the
+   (``tests/unit/test_surface_tension.py``, jittered sphere). One more loop over the
    neighbour lists.
 
 4. **Force** (CSF, Eq. (8) with the paper's gradient). The paper's ``F_i = V_i kappa_i S_i``
    with ``S_i = sigma_air G_free + sum_k sigma_ik G_k`` (inward) makes each particle carry
    a fixed share V_i |S_i| of the surface delta function however spread or bunched its
    layer is, so the force follows the packing of the outer particles, not the shape
-   (the l = 2 check, ``tests/test_validation_surface_tension.py``: at R/d = 10 a purely
+   (the l = 2 check, ``tests/physics/test_validation_surface_tension.py``: at R/d = 10 a purely
    radial l = 2 displacement of a relaxed sphere gave a generalised force of
    +0.23..+0.75 K eps, the wrong sign, and a purely tangential one, which leaves the
    sphere a sphere, -0.75..-1.33 K eps; the drop's l = 2 mode grew until it broke up).
@@ -100,15 +100,15 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
      interface around i (0.92 on a flat lattice, 1 when exact), so A_i = D_i / Lambda_i
      is the area i stands for and sum_i A_i over a patch is its area whatever the
      packing. Radial / tangential generalised force on the relaxed sphere (all of step
-     4): -0.87..-0.90 / -0.04..0.00 K eps (``tests/test_surface_tension.py``: a patch's
+     4): -0.87..-0.90 / -0.04..0.00 K eps (``tests/unit/test_surface_tension.py``: a patch's
      area from a regular, a bunched and a spread top layer;
-     ``tests/test_validation_surface_tension.py``: the relaxed sphere).
+     ``tests/physics/test_validation_surface_tension.py``: the relaxed sphere).
    * ``(S_i . n_i) n_i`` (along the normal): the paper's S_i tilts toward denser parts of
      the layer (a tangential packing gradient tilts the colour gradient), and that
      tangential part pulls the outer particles into clusters: in the l = 2 drop the
      surface roughened until the mode grew (kinetic energy x 10 in 50 ms). Constant-sigma
      CSF is normal to the interface (Brackbill et al. 1992), so only the normal part is
-     kept (``tests/test_surface_tension.py``, jittered sphere).
+     kept (``tests/unit/test_surface_tension.py``, jittered sphere).
    * ``(1 + kappa_i delta / 2)^2`` (interface area): Lambda_i measures area on the layer
      of the particle centres, which lies about half a spacing inside the interface (the
      outer particles' volumes reach beyond their centres), and the parallel interface
@@ -117,7 +117,7 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
      ``_INTERFACE_OFFSET = 0.3``, a fitted constant: the reliable particles of a relaxed
      drop (R/d = 10) sit 0.8 d inside its volume radius and a lattice sphere's 0.6 d, so
      the particles fix delta no better than 0.3-0.8 d; 0.3 keeps the lattice spheroids'
-     surface-energy test (``tests/test_surface_tension.py``, within 20%) passing on
+     surface-energy test (``tests/unit/test_surface_tension.py``, within 20%) passing on
      staircase surfaces (0.4 gives +22.5% at s = -0.1). Rayleigh period at R/d = 10 (the
      validation test): -0.6% (delta = 0.3 d), -2.5% (0.4 d), -4.5% (0.5 d). Without the
      factor (and without the reliability ramp) the relaxed sphere's radial l = 2 force
@@ -283,7 +283,7 @@ def reproducing_divergence(kid, H, nb, x, volume, phase, field, mask, start, ind
     """The paper's Eq. (12) as printed, applied to any vector field. The simulator does not
     call it: its curvature (``curvature_force``) inverts Eq. (11)'s matrix in the tangent
     plane instead (the module docstring, step 3). It is kept to show why:
-    ``tests/test_surface_tension.py`` measures Eq. (12)'s overestimate on a one-layer shell
+    ``tests/unit/test_surface_tension.py`` measures Eq. (12)'s overestimate on a one-layer shell
     with it, and checks the reproducing property below.
 
     For ``field = x`` (one phase) this returns exactly 3 wherever it is defined: the
@@ -519,7 +519,7 @@ def colour_volume(nb, volume, mass, rest_density, out):
     A deviation from Eq. (10)'s V = m/rho: at a free surface the density sum is
     truncated, so m/rho inflates the volumes of the outer layers (up to ~2x), the colour
     field overshoots 1 one to two spacings inside, and the normals of those layers point
-    inward (``tests/test_surface_tension.py`` measures it). Capping at the rest volume
+    inward (``tests/unit/test_surface_tension.py`` measures it). Capping at the rest volume
     keeps C <= 1 and the gradient pointing inward everywhere.
     """
     n = volume.shape[0]

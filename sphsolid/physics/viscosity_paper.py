@@ -15,7 +15,7 @@ materials Eq. (7) gives particle i of material a next to b the pair viscosity
 materials' own nu (1:10 at equal nu: 5.5 nu; 1:1000: 500 nu). The limit takes the largest
 of these over the materials present (:func:`max_effective_viscosity`), not the largest
 material nu: at that, a light particle moving in heavy water gained speed every step
-(``tests/test_time_step_limits.py``).
+(``tests/unit/test_time_step_limits.py``).
 
 The pair force runs along ``v_j - v_i``, not along ``x_ij``: it conserves linear momentum
 but not angular momentum, and it damps a rigid rotation, which a central (Morris-type)

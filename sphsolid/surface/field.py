@@ -60,7 +60,7 @@ def _splat(px, py, pz, vol, lo, h, nx, ny, nz, H):
     """Colour field on the grid ``lo + h * (i, j, k)``; particles sorted by x (``px``).
 
     The cubic spline is written out (``sphsolid.kernels.w`` with ``CUBIC``, checked in
-    tests/test_mesh.py) so the innermost loop needs no division and no call."""
+    tests/cli/test_mesh.py) so the innermost loop needs no division and no call."""
     field = np.zeros((nx, ny, nz), dtype=np.float32)
     H2 = H * H
     inv_h = 1.0 / h
@@ -199,7 +199,7 @@ def iso_surface(points, volumes, H: float, spacing: float, iso: float = DEFAULT_
         return SurfaceMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
     # The field is high inside. With gradient_direction='ascent' scikit-image winds the
     # triangles counter-clockwise seen from outside and its normals point out (down the
-    # field's gradient); tests/test_mesh.py checks both on a sphere.
+    # field's gradient); tests/cli/test_mesh.py checks both on a sphere.
     v, f, nrm, _ = marching_cubes(field, level=iso, spacing=(spacing,) * 3,
                                   gradient_direction="ascent", allow_degenerate=False,
                                   method="lewiner")

@@ -33,7 +33,7 @@ def _rows(fmt: str, arr: np.ndarray) -> str:
 # run's surfaces: building a Trimesh hashes its arrays for its cache, and trimesh's OBJ
 # text goes through str.format number by number, where this is one %-format of the whole
 # array. The PLY layout is the one trimesh writes (float32 vertices and normals, uchar
-# count and int32 indices per face), and trimesh reads both files back (tests/test_mesh.py).
+# count and int32 indices per face), and trimesh reads both files back (tests/cli/test_mesh.py).
 def write_ply(path, mesh: SurfaceMesh, comment: str = "") -> None:
     nv, nf = len(mesh.vertices), len(mesh.faces)
     header = ("ply\nformat binary_little_endian 1.0\n"

@@ -29,7 +29,7 @@ from sphsolid.kernels import CUBIC, w
 from sphsolid.surface.field import colour_field, iso_surface
 from sphsolid.surface.skin import Skin
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DUCK = REPO / "scenes" / "meshes" / "duck.obj"
 
 SCENE = """

@@ -141,7 +141,7 @@ def test_usage_error_exits_2(capsys):
 
 def test_the_readme_tables_every_exit_code_and_no_other():
     """errors.ExitCode is the one table in code; the README's table lists the same codes."""
-    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
     table = text.split("Exit codes:", 1)[1].split("\n\n", 2)[1]
     codes = [int(m) for m in re.findall(r"^\| (\d+) \|", table, flags=re.M)]
     assert codes == sorted(c.value for c in ExitCode), table
@@ -161,7 +161,7 @@ def test_version_is_the_package_s():
 
     from sphsolid import __version__
 
-    with open(Path(__file__).resolve().parent.parent / "pyproject.toml", "rb") as fh:
+    with open(Path(__file__).resolve().parents[2] / "pyproject.toml", "rb") as fh:
         assert __version__ == tomllib.load(fh)["project"]["version"]
     proc = subprocess.run([sys.executable, "-m", "sphsolid", "--version"], capture_output=True,
                           text=True, timeout=120, env=dict(os.environ, PYTHONWARNINGS="ignore"))
@@ -732,8 +732,8 @@ def test_mesh_a_little_larger_than_the_container_is_outside_it(write, capsys):
 
 
 # --------------------------------------------------------------------------- surface tension
-DROPLET = Path(__file__).resolve().parents[1] / "scenes" / "droplet.toml"
-RAIN = Path(__file__).resolve().parents[1] / "scenes" / "duck_rain.toml"
+DROPLET = Path(__file__).resolve().parents[2] / "scenes" / "droplet.toml"
+RAIN = Path(__file__).resolve().parents[2] / "scenes" / "duck_rain.toml"
 
 
 @pytest.mark.parametrize("scene, sets, key, fragment", [
@@ -821,10 +821,10 @@ def test_a_colour_outside_0_to_1_is_refused(write, capsys):
 def _duck_stream_with(**tap):
     import tomllib
 
-    text = (Path(__file__).resolve().parents[1] / "scenes" / "duck_stream.toml").read_text()
+    text = (Path(__file__).resolve().parents[2] / "scenes" / "duck_stream.toml").read_text()
     data = tomllib.loads(text)
     data["emitters"][0].update(tap)
-    data["bodies"][0]["file"] = str((Path(__file__).resolve().parents[1] / "scenes" /
+    data["bodies"][0]["file"] = str((Path(__file__).resolve().parents[2] / "scenes" /
                                      data["bodies"][0]["file"]))
     return data
 

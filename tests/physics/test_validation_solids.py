@@ -15,7 +15,7 @@ from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 from sphsolid.physics.hold import Hold
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 pytestmark = pytest.mark.slow
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from sphsolid.cli import keys_markdown
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
 def test_scene_keys_page_is_up_to_date():

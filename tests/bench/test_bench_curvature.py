@@ -2,7 +2,7 @@
 a static drop relaxed from its lattice, then each model's curvature on its particles.
 
 Its quick cases (R/d = 5, 0.1 s of relaxation, a few seconds each) must already show what
-the slow validation test (tests/test_validation_surface_tension.py, R/d = 6 and 10) shows:
+the slow validation test (tests/physics/test_validation_surface_tension.py, R/d = 6 and 10) shows:
 the paper's curvature is near 1/r on every surface particle, the classic colour-field
 model's is several times too large. Measured at git aa9cf5e+: paper mean kappa r / 2 =
 1.068, Mueller 3.119; the paper's Young-Laplace jump +5.1%."""
@@ -18,7 +18,7 @@ def test_quick_curvature_cases_measure_the_paper_model_near_one_over_r():
     cases = [c for c in A.build_cases(quick=True) if c["study"] == "curvature"]
     assert [c["label"] for c in cases] == ["shipped defaults", "surface_tension=mueller2003"]
     # the scene text travels with the case, as execute() sends it to a worker (and as it
-    # must once tests/test_bench_dask.py has left Dask's uploaded copy of the module in
+    # must once tests/bench/test_bench_dask.py has left Dask's uploaded copy of the module in
     # sys.modules, whose SCENES folder is Dask's scratch space)
     text = (BENCH.parent / "scenes" / "droplet.toml").read_text()
     paper, mueller = (A.run_case(dict(c, threads=1, scene_toml=text)) for c in cases)

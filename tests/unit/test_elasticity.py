@@ -131,7 +131,7 @@ def test_force_is_minus_the_energy_gradient(correct):
 def test_one_particle_thick_sheet_is_at_rest_and_rigid_motions_cost_nothing():
     """A sheet one particle thick has a singular correction matrix. With the pseudo-inverse
     alone F = I - n n^T at rest, E_nn = -1/2 and the sheet started with elastic energy
-    (4.3 J in tests/test_hard_cases.py's sheet; it flew apart). With the strain projected
+    (4.3 J in tests/physics/test_hard_cases.py's sheet; it flew apart). With the strain projected
     on the sheet's plane (``RestConfiguration.Q``): zero energy at rest and under rigid
     motions, in-plane Hooke's stress under a 1% stretch, and still the exact energy
     gradient."""

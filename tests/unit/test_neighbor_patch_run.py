@@ -1,7 +1,7 @@
 """A run that patches its neighbour lists (``simulation.neighbor_patch`` > 0) is the
 run that searches the cells whenever a particle passes skin / 2 (``neighbor_patch = 0``):
 the lists hold the same pairs, in another order, so the results agree to round-off.
-The lists themselves: ``tests/test_neighbors.py`` (against the brute-force oracle)."""
+The lists themselves: ``tests/unit/test_neighbors.py`` (against the brute-force oracle)."""
 from __future__ import annotations
 
 import sys

@@ -15,7 +15,7 @@ from sphsolid.geometry.mesh import load_closed_mesh, winding_numbers
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 pytestmark = pytest.mark.slow
 D = 0.02
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from sphsolid.geometry.mesh import load_closed_mesh
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def test_make_duck_regenerates_the_shipped_closed_mesh():

@@ -15,7 +15,7 @@ from sphsolid.assemble import assemble
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def make_sim(name: str, overrides) -> Simulation:

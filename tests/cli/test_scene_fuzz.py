@@ -13,7 +13,7 @@ The examples are derandomized (the same ones every run) and bounded: 300 in-proc
 a few through ``sphsolid validate`` in a real process (exit code 3, one stderr line, no
 traceback). A scene that loads but would assemble more than 60,000 particles is counted
 as loaded without being assembled (it would take seconds, not a bug). The tally is printed
-(``pytest -s tests/test_scene_fuzz.py``).
+(``pytest -s tests/cli/test_scene_fuzz.py``).
 """
 from __future__ import annotations
 

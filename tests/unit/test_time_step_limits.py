@@ -1,5 +1,5 @@
 """The values of the time-step limits (physics.md §4.2) and the integrator's order, each
-computed here from its own formula: tests/test_run.py checks that the step takes the
+computed here from its own formula: tests/cli/test_run.py checks that the step takes the
 smallest limit and lands on the frames, with the limits rebuilt from the assembly's own
 numbers, so a wrong constant, length or speed there would go unseen."""
 from __future__ import annotations
@@ -15,7 +15,7 @@ from sphsolid.physics.integrator import integrate
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def limits(name, overrides=(), v_max=0.0, a_max=0.0):

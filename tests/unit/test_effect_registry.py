@@ -26,7 +26,7 @@ from sphsolid.simulation import Simulation
 from sphsolid.state import FIELDS
 from sphsolid.step import build_passes, effects_on
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENES = Path(__file__).resolve().parents[2] / "scenes"
 
 
 def shipped(name, overrides=()):

@@ -20,7 +20,7 @@ each sample it must hold, for the moving particles:
   (``fluid_error``) and of the solid particles (``solid_error``), where a density pass
   runs.
 
-The worst figures of every case are printed (``pytest -s tests/test_hard_cases.py``).
+The worst figures of every case are printed (``pytest -s tests/physics/test_hard_cases.py``).
 The long versions are marked slow.
 """
 from __future__ import annotations
@@ -679,7 +679,7 @@ def test_validate_and_run_name_the_key_for_the_failing_density_ratios(tmp_path, 
     light_solid["physics"]["pressure"]["multiphase"] = "same_stiffness"
     assert notes(light_solid, "s100s") == []
     assert notes(solid_in_water(0.1), "s10") == []
-    scenes = Path(__file__).resolve().parent.parent / "scenes"
+    scenes = Path(__file__).resolve().parents[2] / "scenes"
     for p in sorted(scenes.glob("*.toml")):
         assert main(["validate", str(p)]) == 0
         assert "note" not in capsys.readouterr().out, p.name

@@ -128,7 +128,7 @@ DROP_STEPS = 120
 
 @pytest.fixture(scope="module")
 def drop_path(tmp_path_factory):
-    text = (Path(__file__).resolve().parent.parent / "scenes" / "droplet.toml").read_text()
+    text = (Path(__file__).resolve().parents[2] / "scenes" / "droplet.toml").read_text()
     assert "particle_spacing = 0.001 " in text
     p = tmp_path_factory.mktemp("det") / "drop.toml"
     p.write_text(text.replace("particle_spacing = 0.001 ", "particle_spacing = 0.002 "),

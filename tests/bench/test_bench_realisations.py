@@ -46,7 +46,7 @@ def test_a_perturbed_start_reorders_the_fluid_and_moves_it_by_at_most_1e9_d():
     A, _ = _modules()
     case = next(c for c in A.build_cases(quick=True) if c["study"] == "hydrostatic")
     # the scene's text in the case, as execute() sends it: the module may be a copy that a
-    # Dask test uploaded elsewhere (tests/test_bench_dask.py), away from scenes/
+    # Dask test uploaded elsewhere (tests/bench/test_bench_dask.py), away from scenes/
     case["scene_toml"] = (BENCH.parent / "scenes" / "hydrostatic_tank.toml").read_text()
     d = case["d"]
     sets = [f"simulation.particle_spacing={d}", f"container.upper=[0.2, {4 * d}, 0.4]",

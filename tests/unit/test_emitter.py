@@ -12,7 +12,7 @@ from sphsolid.physics.pressure_wcsph import pressure_force
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
-SCENE = Path(__file__).resolve().parent.parent / "scenes" / "duck_stream.toml"
+SCENE = Path(__file__).resolve().parents[2] / "scenes" / "duck_stream.toml"
 
 
 def test_emitter_rate_budget_and_no_recompilation():

@@ -1,6 +1,6 @@
 """Fail fast, lose nothing: a run that goes wrong stops in the step where it does.
 
-``tests/test_run.py::test_unstable_run_fails_fast`` covers a collapsing time step (the
+``tests/cli/test_run.py::test_unstable_run_fails_fast`` covers a collapsing time step (the
 ``time_step`` quantity). These cover the other two ways a step can fail: a non-finite
 velocity or acceleration (the time-step pass sees it before anything moves) and a particle
 tunnelling through a wall (the integrator sees it). A pass put in front of the step

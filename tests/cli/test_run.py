@@ -4,7 +4,7 @@ on instability, the wall safety clamp and the adaptive time step.
 Runs go through ``sphsolid.cli.main`` in-process (captured with capsys) or through
 ``Simulation`` directly, on one Numba thread (``--threads 1``, and a fixture for the
 in-process runs): the result does not depend on the thread count
-(tests/test_determinism.py), and on a busy machine a parallel region of these tiny runs
+(tests/unit/test_determinism.py), and on a busy machine a parallel region of these tiny runs
 can cost milliseconds of thread hand-off per pass. ``cli.main`` sets Numba's thread count
 for the whole process, so the fixture puts the caller's count back after every test.
 """
@@ -28,7 +28,7 @@ from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation, frame_times
 from sphsolid.step import Pass, build_passes
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 FIELDS = ("velocity", "density", "pressure", "kind", "body", "id")
 HEALTH = ("max_speed", "density_error_mean", "density_error_max", "nan_count", "clamped",
@@ -312,7 +312,7 @@ def test_only_named_effects_run(tmp_path, capsys):
     assert all(sim.timers[k] > 0.0 for k in names)
 
     # a scene that calls for no pair effect (elasticity alone) has no neighbour search
-    # and no density: tests/test_effect_registry.py
+    # and no density: tests/unit/test_effect_registry.py
 
 
 # --------------------------------------------------------------------------- fail fast
