@@ -65,6 +65,36 @@ def open_domain_notes(scene, samples: int = 400) -> list[str]:
     return notes
 
 
+#: share of a frame's particle-steps the wall clamp may catch before a run's end says so
+CLAMP_SHARE = 1e-3
+
+
+def clamp_note(frames: list, n_moving: int, container: str) -> str | None:
+    """A note for the end of a run in a ``floor`` or ``none`` container where, in some
+    frame, the wall clamp caught more than :data:`CLAMP_SHARE` of the particle-steps
+    (``frames``: run.json's frame records). The sides and top of such a container are no
+    walls, so a caught particle is water held against a face that is not drawn: it piles
+    up there instead of leaving. (In a closed box the clamp is the safety net behind the
+    wall particles, which catches a fast impact's first layer as a matter of course.)"""
+    if container == "box":
+        return None
+    worst, at, total = 0.0, None, 0
+    for prev, rec in zip(frames, frames[1:]):
+        steps = rec["step"] - prev["step"]
+        total += rec["clamped"]
+        if steps > 0 and n_moving > 0:
+            share = rec["clamped"] / (steps * n_moving)
+            if share > worst:
+                worst, at = share, rec
+    if at is None or worst <= CLAMP_SHARE:
+        return None
+    return (f"the wall clamp caught {total} particle-steps, up to {100 * worst:.2g}% of "
+            f"the particle-steps of a frame (frame at t = {at['time']:.4g} s; run.json "
+            f"frames[].clamped): in a {container!r} container the sides and top are not "
+            f"walls, so the water piles up against them instead of leaving; enlarge "
+            f"container.lower/upper or use container.type = \"box\"")
+
+
 def density_ratio_notes(scene) -> list[str]:
     pr = scene.physics.pressure
     if pr is None:

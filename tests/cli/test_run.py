@@ -593,3 +593,63 @@ def test_time_step_respects_every_limit_and_lands_on_frames(tmp_path, transform,
         assert steps[-1]["limit"] == "frame"
     assert n_checked == sim.steps
     assert binding in sim.dt_stats["limits"], sim.dt_stats["limits"]
+
+
+# --------------------------------------------------------------------------- open faces
+SIDE_JET = """
+[simulation]
+end_time = 0.12
+fps = 25
+particle_spacing = 0.01
+
+[container]
+type = "{container}"
+lower = [0.0, 0.0, 0.0]
+upper = [0.2, 0.2, 0.2]
+
+[[materials]]
+name = "water"
+density = 1000.0
+
+[[bodies]]
+name = "pool"
+material = "water"
+shape = "box"
+lower = [0.0, 0.0, 0.0]
+upper = [0.2, 0.2, 0.02]
+
+[[emitters]]
+name = "tap"
+material = "water"
+center = [0.12, 0.1, 0.12]
+direction = [1.0, 0.0, 0.0]
+radius = 0.02
+speed = 2.0
+max_particles = 2000
+
+[physics.pressure]
+speed_of_sound = 30.0
+
+[physics.artificial_viscosity]
+"""
+
+
+@pytest.mark.parametrize("container", ["floor", "box"])
+def test_a_run_whose_water_piles_against_open_faces_says_so_at_its_end(tmp_path, capsys,
+                                                                         container):
+    """A 2 m/s jet aimed at the x = 0.2 m face, 8 cm from it: in a floor container that
+    face is no wall, the wall clamp holds the water against it, and the run's last line
+    says so (validate's ballistic note says it before the run); in a closed box the wall
+    particles stop the jet and the run ends without a note."""
+    path = tmp_path / "jet.toml"
+    path.write_text(SIDE_JET.format(container=container), encoding="utf-8")
+    rc, out, err = run_cli(capsys, "run", path, "--out", tmp_path / "out", "--threads", "1")
+    assert rc == ExitCode.OK, err
+    notes = [ln for ln in err.splitlines() if ln.startswith("note: the wall clamp")]
+    rec = json.loads((tmp_path / "out" / "run.json").read_text())
+    caught = sum(f["clamped"] for f in rec["frames"])
+    if container == "floor":
+        assert len(notes) == 1 and "container.type = \"box\"" in notes[0], err
+        assert f"caught {caught} particle-steps" in notes[0]
+    else:
+        assert notes == [], err
