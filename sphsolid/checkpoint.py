@@ -97,7 +97,8 @@ def write(path, sim, frame: int, frames: list, pvd_times: list, fp: str,
         "v_max_hex": float(sim.v_max).hex(), "clamp_count": sim.clamp_count,
         "dt_min_hex": float(st["min"]).hex(), "dt_max_hex": float(st["max"]).hex(),
         "dt_sum_hex": float(st["sum"]).hex(), "limits": st["limits"],
-        "timers": sim.timers, "cell_order_seconds": sim.cell_order_seconds,
+        "timers": sim.timers, "first_call_timers": sim.first_call_timers,
+        "cell_order_seconds": sim.cell_order_seconds,
         "frames": frames, "pvd_times": [[k, float(t).hex()] for k, t in pvd_times],
         "wall_seconds": wall_seconds, "resumes": resumes,
         "emitters": [[e.emitted_layers, e.emitted] for e in sim.asm.emitters],
@@ -248,4 +249,8 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
     for name, sec in meta["timers"].items():
         if name in sim.timers:
             sim.timers[name] = float(sec)
+    # the earlier processes' first calls; this process's own are added as they happen
+    for name, sec in meta.get("first_call_timers", {}).items():
+        if name in sim.first_call_timers:
+            sim.first_call_timers[name] = float(sec)
     return k

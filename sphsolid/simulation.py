@@ -92,6 +92,10 @@ class Simulation:
                 and any(p.stage == "neighbors" for p in self.passes)):
             _compile_patch_kernels()
         self.timers = {p.name: 0.0 for p in self.passes}
+        # a pass's first call in this process compiles its kernels, or loads them from
+        # Numba's cache: timed apart, so that ``timers`` is the cost of the steps alone
+        self.first_call_timers = {p.name: 0.0 for p in self.passes}
+        self._called = set()
         self.cell_order_seconds = 0.0  # not a pass: once per frame, in advance_to
         self.dt_stats = {"min": math.inf, "max": 0.0, "sum": 0.0, "limits": {}}
 
@@ -108,7 +112,11 @@ class Simulation:
         """Neighbours, density and pressure of the current positions (for frame 0)."""
         for p in self.passes:
             if p.stage in FIELD_STAGES:
+                t0 = time.perf_counter()
                 p.run(self.ctx)
+                if p.name not in self._called:
+                    self._called.add(p.name)
+                    self.first_call_timers[p.name] += time.perf_counter() - t0
 
     def step(self) -> None:
         timers = self.timers
@@ -116,7 +124,11 @@ class Simulation:
         for p in self.passes:
             t0 = time.perf_counter()
             p.run(ctx)
-            timers[p.name] += time.perf_counter() - t0
+            if p.name in self._called:
+                timers[p.name] += time.perf_counter() - t0
+            else:
+                self._called.add(p.name)
+                self.first_call_timers[p.name] += time.perf_counter() - t0
         if ctx.dt_limit == "frame":
             ctx.t = ctx.t_next_frame  # land exactly on the frame time
         else:
@@ -278,6 +290,10 @@ class Run:
                           "bodies": {b.name: b.count for b in sim.asm.bodies}},
             "passes": sim.pass_names,
             "seconds_per_pass": {k: round(v, 6) for k, v in sim.timers.items()},
+            # each pass's first call in each process: Numba compiling its kernels or
+            # loading them from its cache, and one call's work
+            "seconds_first_call_per_pass": {k: round(v, 6)
+                                            for k, v in sim.first_call_timers.items()},
             "seconds_cell_order": round(sim.cell_order_seconds, 6),
             "steps": sim.steps,
             "simulated_time": sim.t,
@@ -357,8 +373,11 @@ class Run:
         sim = self.sim
         rec = self.record()
         total = sum(sim.timers.values()) or 1.0
+        first = sum(sim.first_call_timers.values())
         lines = [f"{sim.steps} steps, {rec['simulated_time']:.4g} s simulated in "
-                 f"{rec['wall_seconds']:.1f} s wall; passes that ran:"]
+                 f"{rec['wall_seconds']:.1f} s wall, {first:.1f} s of it the passes' "
+                 f"first calls (compiling, or loading Numba's cache); the passes' other "
+                 f"calls:"]
         for name, sec in sim.timers.items():
             lines.append(f"  {name:<22s} {sec:9.3f} s  {100 * sec / total:5.1f}%")
         return "\n".join(lines)

@@ -299,6 +299,9 @@ def test_only_named_effects_run(tmp_path, capsys):
     rec = json.loads((out / "run.json").read_text())
     assert rec["passes"] == names
     assert list(rec["seconds_per_pass"]) == names
+    # the first call of each pass (compiling or loading Numba's cache) is reported apart
+    assert list(rec["seconds_first_call_per_pass"]) == names
+    assert all(v > 0.0 for v in rec["seconds_first_call_per_pass"].values())
 
     only_p = no_visc.replace("[physics.artificial_viscosity]\nalpha = 0.05\n", "")
     scene, asm, names = passes_of(tmp_path, only_p)
@@ -307,9 +310,13 @@ def test_only_named_effects_run(tmp_path, capsys):
                      "integrate"]
     sim = Simulation(scene, asm)
     assert sim.pass_names == names
+    sim.step()  # every pass's first call: timed apart from the steps' cost
+    assert all(sim.first_call_timers[k] > 0.0 and sim.timers[k] == 0.0 for k in names)
+    first = dict(sim.first_call_timers)
     sim.advance_to(0.01)
     assert list(sim.timers) == names
     assert all(sim.timers[k] > 0.0 for k in names)
+    assert sim.first_call_timers == first
 
     # a scene that calls for no pair effect (elasticity alone) has no neighbour search
     # and no density: tests/unit/test_effect_registry.py
