@@ -156,9 +156,9 @@ def _checkpoint_to_resume(out: Path):
 def cmd_run(args) -> int:
     from .io.progress import Progress
     from .scene import dump_scene
-    from .simulation import Run, Simulation, frame_times
+    from .simulation import Run, Simulation, frame_times, modules_to_compile
     from .io import interrupt
-    from .step import Unstable
+    from .step import Unstable, build_passes
     from .surface.jobs import set_threads
 
     scene, asm = _load(args)
@@ -175,14 +175,18 @@ def cmd_run(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(str(exc)) from None
-    sim = Simulation(scene, asm)
     n_frames = len(frame_times(scene.simulation.end_time, scene.simulation.fps)) - 1
     progress = Progress(n_frames, scene.simulation.end_time, quiet=args.quiet)
+    passes = build_passes(scene, asm)
     progress.message(f"sphsolid: {args.scene} -> {out}: {asm.state.n - asm.state.n_boundary} "
                      f"particles, {asm.state.n_boundary} wall particles; "
-                     f"passes: {', '.join(sim.pass_names)}")
+                     f"passes: {', '.join(p.name for p in passes)}")
     for note in scene_notes(scene):
         progress.message(f"note: {note}")
+    if modules_to_compile(passes):  # the first progress line comes after the compilation
+        progress.message("compiling the kernels (Numba, once per machine: up to about half "
+                         "a minute; later runs load them from Numba's cache)")
+    sim = Simulation(scene, asm)
     run = None
     try:
         run = Run(sim, out, dump_scene(scene), progress, resume=resume)

@@ -43,6 +43,31 @@ def frame_times(end_time: float, fps: float) -> list[float]:
     return times
 
 
+def modules_to_compile(passes) -> list[str]:
+    """The modules of ``passes`` whose Numba kernels have no entry at all in Numba's cache
+    (their ``__pycache__``, or ``NUMBA_CACHE_DIR``): they compile at their first call,
+    which on a machine's first run takes tens of seconds before the first frame. (A
+    module whose kernels are cached for other variants than the scene's compiles those
+    few alone, in seconds, and is not listed.)"""
+    import sys
+
+    from numba.core.registry import CPUDispatcher
+
+    modules = {type(p).__module__ for p in passes}
+    if any(p.stage == "neighbors" for p in passes):
+        modules.add("sphsolid.neighbors.cell_list")
+    cold = []
+    for name in sorted(modules):
+        indexes = [getattr(getattr(getattr(obj, "_cache", None), "_cache_file", None),
+                           "_index_path", None)
+                   for obj in vars(sys.modules[name]).values()
+                   if isinstance(obj, CPUDispatcher) and obj.__module__ == name]
+        indexes = [Path(i) for i in indexes if i is not None]
+        if indexes and not any(i.exists() for i in indexes):
+            cold.append(name)
+    return cold
+
+
 @functools.cache
 def _compile_patch_kernels() -> None:
     """Compile (or load from Numba's cache) the kernels of a patched neighbour build now,

@@ -78,3 +78,31 @@ def test_on_a_terminal_close_ends_the_open_line(clock):
     p.update(10, 1.0, 1e-3, 1000, final=True)  # the last line ends itself
     p.close()
     assert out.getvalue().count("\n") == 2
+
+
+def test_a_pass_whose_kernels_are_not_in_numba_s_cache_is_found(tmp_path, monkeypatch):
+    """run says "compiling the kernels" before a first run's long silence: a pass module
+    none of whose cached kernels has an entry in Numba's cache yet compiles at its first
+    call; once called, its entry exists and the module is no longer listed."""
+    import importlib
+    import sys
+
+    from sphsolid.simulation import modules_to_compile
+
+    (tmp_path / "fresh_effect.py").write_text(
+        "from numba import njit\n\n"
+        "@njit(cache=True)\n"
+        "def twice(x):\n"
+        "    return 2.0 * x\n\n"
+        "class Twice:\n"
+        "    name = 'twice'\n"
+        "    stage = 'forces'\n",
+        encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("fresh_effect")
+    try:
+        assert modules_to_compile([mod.Twice()]) == ["fresh_effect"]
+        assert mod.twice(1.5) == 3.0  # compiles and writes the cache entry
+        assert modules_to_compile([mod.Twice()]) == []
+    finally:
+        sys.modules.pop("fresh_effect", None)
