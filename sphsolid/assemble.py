@@ -71,7 +71,9 @@ class Assembly:
     neighbor_skin: float = 0.0      # Verlet skin of the neighbour search, in units of H
 
     def memory_bytes(self) -> int:
-        n = self.state.n
+        """The run's memory at its largest: every emitter's budget emitted."""
+        budget = sum(e.spec.max_particles for e in self.emitters)
+        n = self.state.n + budget
         moving = n - self.state.n_boundary
         nbrs = 4.0 / 3.0 * math.pi * (self.H / self.d) ** 3 * 1.3
         # the neighbour search (neighbors/cell_list.py): the lists, the Verlet superset

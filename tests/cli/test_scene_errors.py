@@ -857,3 +857,26 @@ def test_a_jet_that_lands_inside_an_open_domain_gets_no_note(write, capsys):
     rc, out, err = run_cli(capsys, "validate", write(tomli_w.dumps(_duck_stream_with())))
     assert rc == ExitCode.OK, err
     assert "note" not in out
+
+
+def test_validate_s_memory_estimate_counts_the_emitter_budgets(write, capsys):
+    """The memory validate prints is the run's largest: with every particle an emitter
+    may add, not only the bodies' at t = 0."""
+    tap = """
+    [[emitters]]
+    name = "tap"
+    material = "water"
+    center = [0.05, 0.05, 0.08]
+    direction = [0.0, 0.0, -1.0]
+    radius = 0.02
+    speed = 1.0
+    max_particles = {budget}
+    """
+    mib = []
+    for budget in (10, 1_000_000):
+        path = write(scene_text(extra=tap.format(budget=budget)), f"tap{budget}.toml")
+        rc, out, err = run_cli(capsys, "validate", path)
+        assert rc == ExitCode.OK, err
+        mib.append(float(re.search(r"memory\s+~([0-9.]+) MiB", out).group(1)))
+    # a million particles take at least 100 bytes each (positions, velocities, forces)
+    assert mib[1] - mib[0] > 1_000_000 * 100 / 2 ** 20
