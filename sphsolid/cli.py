@@ -91,6 +91,13 @@ def cmd_validate(args) -> int:
     print(f"passes           {', '.join(p.name for p in passes)}")
     mem = asm.memory_bytes()
     print(f"memory           ~{mem / 2 ** 20:.1f} MiB estimated")
+    if args.estimate:
+        from .estimate import describe, estimate
+
+        threads = args.threads if args.threads is not None else scene.simulation.threads
+        print(f"wall time        {describe(estimate(scene, asm, dt, threads))}")
+    else:
+        print("wall time        --estimate times a few steps on this machine to estimate it")
     for note in scene_notes(scene):
         print(f"note             {note}")
     return ExitCode.OK
@@ -392,6 +399,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
     v = sub.add_parser("validate", help="check a scene and print what the run would do")
     scene_args(v)
+    v.add_argument("--estimate", action="store_true",
+                   help="estimate the run's wall time: its particle-steps times a cost "
+                        "timed now on a small block of the scene's fluid (a few seconds; "
+                        "longer where Numba must compile first)")
+    v.add_argument("--threads", type=_count(0), default=None,
+                   help="Numba threads the estimate assumes (default: the scene's "
+                        "simulation.threads; 0 for all cores)")
     v.set_defaults(func=cmd_validate)
     k = sub.add_parser("keys", help="list every scene key with unit, default and bounds")
     k.add_argument("--markdown", action="store_true",

@@ -880,3 +880,16 @@ def test_validate_s_memory_estimate_counts_the_emitter_budgets(write, capsys):
         mib.append(float(re.search(r"memory\s+~([0-9.]+) MiB", out).group(1)))
     # a million particles take at least 100 bytes each (positions, velocities, forces)
     assert mib[1] - mib[0] > 1_000_000 * 100 / 2 ** 20
+
+
+def test_validate_estimates_the_wall_time_on_request(write, capsys):
+    path = write(scene_text())
+    rc, out, err = run_cli(capsys, "validate", path)
+    assert rc == ExitCode.OK, err
+    assert re.search(r"wall time\s+--estimate times a few steps", out), out
+    rc, out, err = run_cli(capsys, "validate", path, "--estimate", "--threads", "1")
+    assert rc == ExitCode.OK, err
+    m = re.search(r"wall time\s+~([0-9.]+) (s|min|h) wall at 1 thread \(an estimate: "
+                  r"(\d+) steps, ([0-9.e+]+) particle-steps x ([0-9.e+-]+) us each", out)
+    assert m, out
+    assert float(m.group(1)) > 0 and int(m.group(3)) >= 1
