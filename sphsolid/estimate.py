@@ -122,7 +122,7 @@ def estimate(scene, asm, dt: float, threads: int) -> Estimate:
 def describe(est: Estimate) -> str:
     """One line for ``validate``: the figure first, then how it was made."""
     s = est.seconds
-    when = (f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min" if s < 7200
+    when = (f"{s:.2g} s" if s < 10 else f"{s:.0f} s" if s < 120 else f"{s / 60:.1f} min" if s < 7200
             else f"{s / 3600:.1f} h")
     return (f"~{when} wall at {est.threads} thread{'s' * (est.threads != 1)} (an "
             f"estimate: {est.steps} steps, {est.particle_steps:.3g} particle-steps x "
