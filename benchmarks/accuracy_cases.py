@@ -14,7 +14,7 @@ Studies (the reference each one is measured against):
 
 * ``hydrostatic``: ``scenes/hydrostatic_tank.toml`` as a slab 4 particles deep between
   glass walls; the time-averaged pressure against rho0 g depth over the middle 80% of the
-  depth, worst bin, relative to rho0 g H (physics.md §9.1; tests/physics/test_validation.py).
+  depth, worst bin, relative to rho0 g H (docs/validation.md (Hydrostatic tank)).
 * ``dam_break``: ``scenes/dam_break.toml`` as a slab 4 particles deep; the front against
   Martin & Moyce (1952), worst relative error over their points (tests/physics/test_validation.py).
 * ``two_fluids``: ``scenes/two_fluids.toml`` as a slab 0.08 m deep; two fluids 1:10 at
@@ -59,8 +59,9 @@ import numpy as np
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
-# Martin & Moyce 1952, n^2 = 2, as digitised in PySPH's db_exp_data.py (physics.md §9.2),
-# the same points as tests/physics/test_validation.py: (T, Z), T = t sqrt(2 g / a), Z = front / a.
+# Martin & Moyce 1952, n^2 = 2, as digitised in PySPH's db_exp_data.py
+# (docs/validation.md (Dam break)), the same points as tests/physics/test_validation.py:
+# (T, Z), T = t sqrt(2 g / a), Z = front / a.
 MARTIN_MOYCE = {
     "a=1.125in": [(0.849, 1.245), (1.212, 1.443), (1.602, 1.884), (2.283, 2.689), (2.950, 3.728)],
     "a=2.25in": [(0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995)],

@@ -5,7 +5,7 @@ Derived quantities (SI):
 * ``d`` particle spacing [m], ``H = support_ratio * d`` support radius [m],
   ``h = H/2`` smoothing length [m] (the length in the time-step limits);
 * ``delta0`` lattice kernel sum [1/m^3]; masses ``m = rho0 / delta0`` [kg] so that a lattice
-  at rest has exactly its rest density (physics.md §2.3);
+  at rest has exactly its rest density (docs/physics.md (Kernel identities));
 * speed of sound ``c`` [m/s]: given, ``sqrt(k)`` from a given stiffness, or
   ``speed_factor * expected_max_speed`` with the expected speed
   ``max(sqrt(2 |g| h_fluid), |initial velocities|)`` (free fall over the fluid's height);

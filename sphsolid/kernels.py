@@ -7,7 +7,7 @@ Sign convention, written once for the whole package: for a pair (i, j) with
 
 and because W' <= 0 this vector points from i toward j. ``grad_i W_ij = -grad_j W_ji``.
 
-Kernels (physics.md §2.1, §2.2):
+Kernels (docs/physics.md (Kernel and density)):
 
 * cubic spline (Monaghan 1992 in the support-radius form used by SPlisHSPlasH),
   ``k = 8/(pi H^3)``, ``q = r/H``.
@@ -191,7 +191,7 @@ def lattice_sum(kid, d, H):
     """``sum_j W(x_i - x_j)`` over an infinite simple cubic lattice of spacing d (self included).
 
     Used to calibrate particle masses so that a lattice at rest has its rest density
-    (physics.md §2.3): ``m = rho0 / lattice_sum``.
+    (docs/physics.md (Kernel identities)): ``m = rho0 / lattice_sum``.
     """
     n = int(math.ceil(H / d)) + 1
     s = 0.0

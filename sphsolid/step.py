@@ -4,10 +4,10 @@ The passes come from the effects of ``physics/registry.py``: each effect declare
 scene table that turns it on, its passes and the stage each runs in
 (``physics/effect.py``). An effect the scene does not call for produces no pass: the
 stepper never looks at the scene again and never branches on what is enabled. The stages
-run in the order of ``effect.STAGES`` (physics.md §4.4): emit, neighbours, density, EOS,
-forces (body force first, it resets the accumulator), time step, integrate, and what
-follows the integration. Passes read and write a :class:`StepContext`; each is timed
-under its name by the simulation.
+run in the order of ``effect.STAGES`` (docs/effects.md (What an effect declares)): emit,
+neighbours, density, EOS, forces (body force first, it resets the accumulator), time
+step, integrate, and what follows the integration. Passes read and write a
+:class:`StepContext`; each is timed under its name by the simulation.
 """
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ Astron. Astrophys. 30:543 (Eq. 4.1 there), the standard damping of WCSPH noise:
 
 with h = H/2 the smoothing length and c the speed of sound. It acts only between
 approaching particles, is antisymmetric in i, j (momentum is conserved) and amounts to a
-kinematic viscosity of about ``alpha h c / 10`` in 3D (physics.md §4.2). Walls act as
+kinematic viscosity of about ``alpha h c / 10`` in 3D (docs/physics.md (Viscosity)). Walls act as
 particles of mass ``rho0_i V_b`` at rest with the fluid's rest density.
 """
 from __future__ import annotations
@@ -99,7 +99,7 @@ class ArtificialViscosity(Pass):
                                    s.volume, ctx.start, ctx.index, s.force)
 
     def dt_limits(self, ctx, v_max, a_max):
-        # effective nu = alpha h c / 10 (physics.md §4.2) under the viscous limit
+        # effective nu = alpha h c / 10 (docs/physics.md (Time step)) under the viscous limit
         nu = self.alpha * ctx.h * self.c / 10.0
         if nu > 0.0:
             return (("viscous", ctx.rule.viscous_factor * ctx.h * ctx.h / nu),)

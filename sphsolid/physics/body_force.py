@@ -1,7 +1,7 @@
 """Body force: the force accumulator of every moving particle reset to its weight m_i g.
 Gravity is the only external force of the paper's scenes (its text lists the particle
 attributes with f the accumulated force and names no body-force term); :class:`BodyForce`
-ramps g(t) up (physics.md §9.1). It is the first force of every step: it resets the
+ramps g(t) up (docs/physics.md (Time step)). It is the first force of every step: it resets the
 accumulator that the other forces add to.
 
 A Numba loop, not the NumPy broadcast ``force[nb:] = mass[nb:, None] * g``: the broadcast
@@ -43,7 +43,7 @@ class BodyForce(Pass):
 
     def gravity(self, t: float) -> np.ndarray:
         if self.ramp > 0.0 and t < self.ramp:
-            # PySPH hydrostatic_tank damping ramp (physics.md §9.1)
+            # PySPH hydrostatic_tank damping ramp (docs/physics.md (Time step))
             return self.g0 * 0.5 * (math.sin((-0.5 + t / self.ramp) * math.pi) + 1.0)
         return self.g0
 

@@ -10,17 +10,17 @@
 
 Deviation, calibration: Akinci's V_b over-weights a lattice wall. With the cubic kernel,
 H = 2d and two sheets, a fluid particle one spacing above a flat wall sees 1.026 rho0
-(physics.md §6.1); at c = 10 v_max that 2.6% is a wall pressure several times the
+(docs/physics.md (Walls)); at c = 10 v_max that 2.6% is a wall pressure several times the
 hydrostatic pressure of a tank, which lifts the fluid off the floor. We scale every V_b
 by the factor that gives that particle exactly rho0 (computed once per kernel, H/d and
 layer count by :func:`flat_wall_calibration`); ``tests/unit/test_density_boundary.py`` checks it.
 
-Safety net (Müller et al. 2003 style collision handling, physics.md §6.1): after each
+Safety net (Müller et al. 2003 style collision handling, docs/physics.md (Walls)): after each
 step a particle beyond a wall face is put back on the face and its normal velocity into
 the wall is removed; such clamps are counted per frame. A particle beyond the outermost
 wall sheet has tunnelled through the wall and stops the run.
-*Departure from physics.md §6.1*, which clamps to the interior less d/2 with a reflected,
-damped normal velocity: the face lies half a spacing outside the fluid's first lattice
+*Departure from the usual clamp*, to the interior less d/2 with a reflected, damped
+normal velocity: the face lies half a spacing outside the fluid's first lattice
 layer (where the lattice starts), so a clamped particle sits 0.5 d from the first wall
 sheet and the wall's mirrored pressure pushes it back within a step or two; an
 inelastic stop (no reflection) adds no energy. ``tests/cli/test_run.py``

@@ -6,9 +6,10 @@
   is not smeared: a water particle next to the duck keeps ~1000 kg/m^3.
 * ``standard`` — Eq. (1) applied to density: ``rho_i = sum_j m_j W_ij``, for comparison.
 
-Walls (Akinci et al. 2012) add ``rho0_i sum_b V_b W_ib`` in both models (physics.md §2.4):
-a wall particle weighs as much as the fluid it stands in for. The sums include the
-particle itself (W(0)). The current volume is ``V_i = m_i / rho_i`` (Eq. (5): ``1/delta_i``).
+Walls (Akinci et al. 2012) add ``rho0_i sum_b V_b W_ib`` in both models
+(docs/physics.md (Kernel and density)): a wall particle weighs as much as the fluid it
+stands in for. The sums include the particle itself (W(0)). The current volume is
+``V_i = m_i / rho_i`` (Eq. (5): ``1/delta_i``).
 """
 from __future__ import annotations
 

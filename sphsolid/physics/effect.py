@@ -24,9 +24,9 @@ from typing import Callable, Mapping, Optional
 
 import numpy as np
 
-#: The stages of a step, in the order they run (physics.md §4.4). Within a stage, passes
-#: run in the registry's order; the body force is the first force (it resets the
-#: accumulator). ``refresh_fields`` runs the stages in :data:`FIELD_STAGES`.
+#: The stages of a step, in the order they run (docs/physics.md (Time step)). Within a
+#: stage, passes run in the registry's order; the body force is the first force (it
+#: resets the accumulator). ``refresh_fields`` runs the stages in :data:`FIELD_STAGES`.
 STAGES = ("emit", "neighbors", "density", "eos", "forces", "time_step", "integrate",
           "after_integrate")
 

@@ -6,7 +6,7 @@ fluid-solid interactions", CAVW 18(1)) computes, from a rest configuration, the
 displacement gradient of each solid particle, a Green strain, a Hookean stress and the
 force ``F_ji = -2 V^2 (I + grad u_i^T) sigma_i grad W(x_i - x_j)``.
 
-What we implement (physics.md §3.2-§3.4):
+What we implement (docs/physics.md (Elasticity)):
 
 * Rest configuration per body, fixed for the whole run: the neighbours within H of the
   same body at t = 0, the rest positions X, rest volumes V0 = m / rho0 (= 1/delta0 on
@@ -22,9 +22,9 @@ What we implement (physics.md §3.2-§3.4):
 * The force is the exact negative gradient of U (the paper's Eq. (4) is "-grad_u U"):
   ``f_i = sum_j V0_i V0_j (P_i L_i^T G_ij + P_j L_j^T G_ij)``.
 
-This settles the paper's factor 2 and transpose (physics.md §3.4): its ``(I + grad u^T)``
-is our F (Müller writes gradients as rows), and its factor 2 belongs to Müller's
-un-halved strain; with the halved Green strain the energy gradient carries no 2. The
+This settles the paper's factor 2 and transpose (docs/physics.md (Elasticity)): its
+``(I + grad u^T)`` is our F (Müller writes gradients as rows), and its factor 2 belongs
+to Müller's un-halved strain; with the halved Green strain the energy gradient carries no 2. The
 finite-difference energy test and the cantilever period (Euler-Bernoulli) check it.
 
 Elastic forces act only inside a body, over the rest neighbour lists; the coupling to
@@ -33,9 +33,10 @@ fluids and other bodies is the pressure and viscosity of the ordinary passes (pa
 *Deviation (pressure between solid particles):* the pressure, artificial-viscosity and
 viscosity passes act on every pair, solid-solid pairs included, as in Solenthaler et al.
 2007's unified model (density, pressure and viscosity summed over all neighbours whatever
-their material; physics.md §3.6) and the paper's own "special fluid constrained to solid
-deformation". The paper's §3.2 also says that F_solid-solid "is solved using Equation
-(4)", which read alone would leave solid pairs to the elastic force only. We keep the
+their material; docs/physics.md (Elasticity)) and the paper's own "special fluid
+constrained to solid deformation". The paper's §3.2 also says that F_solid-solid "is
+solved using Equation (4)", which read alone would leave solid pairs to the elastic force
+only. We keep the
 pressure there: a solid particle's P_i is what it pushes its fluid neighbours with, and
 it is set by the same number density (Eq. 5) whoever the neighbours are. The cost of the
 choice, measured in ``tests/unit/test_elasticity.py`` (virial of a compressed block): with the
@@ -64,7 +65,8 @@ def lame(youngs_modulus: float, poisson_ratio: float):
 
 
 def p_wave_speed(youngs_modulus, poisson_ratio, density) -> float:
-    """sqrt((lambda + 2 mu) / rho) [m/s], the fastest elastic wave (physics.md §4.2)."""
+    """sqrt((lambda + 2 mu) / rho) [m/s], the fastest elastic wave
+    (docs/physics.md (Time step))."""
     lam, mu = lame(youngs_modulus, poisson_ratio)
     return math.sqrt((lam + 2 * mu) / density)
 
@@ -306,7 +308,8 @@ class ElasticStress(Pass):
         stvk_stress(self.F, r.Q, self.lam, self.mu, self.P, self.psi)
 
     def dt_limits(self, ctx, v_max, a_max):
-        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it (§4.2).
+        # elastic CFL on the P-wave speed; the lightest, stiffest solid sets it
+        # (docs/physics.md (Time step)).
         # A solid also carries the EOS pressure (the module docstring), so its
         # compressive waves run at about sqrt(c^2 + c_p^2), not max(c, c_p) as the acoustic
         # and elastic limits take together: the effective CFL number is then up to 1.16 x

@@ -1,5 +1,6 @@
-"""Symplectic (semi-implicit) Euler, physics.md §4.4: ``v += dt F/m``, then ``x += dt v``,
-fused with the wall safety net of ``boundary_akinci2012`` and the per-particle health check.
+"""Symplectic (semi-implicit) Euler, docs/physics.md (Time step): ``v += dt F/m``, then
+``x += dt v``, fused with the wall safety net of ``boundary_akinci2012`` and the
+per-particle health check.
 
 Health codes written per particle: 0 fine, 1 non-finite position or velocity, 2 beyond
 the outermost wall sheet (tunnelled out of the container).

@@ -1,6 +1,6 @@
 """Weakly compressible SPH pressure: equation of state and the pressure force, paper Eq. (6).
 
-Equation of state (physics.md §4.1):
+Equation of state (docs/physics.md (Pressure)):
 
 * ``linear`` (the paper, after Müller et al. 2003): ``P = k (rho - rho0_i)`` with
   ``k = c^2`` shared by all phases;
@@ -9,10 +9,10 @@ Equation of state (physics.md §4.1):
 
 Negative pressure policy: ``clamp`` (default) sets ``P = max(P, 0)``: at a free surface
 the kernel deficiency makes rho < rho0, and signed pressure there pulls particles into
-clumps (tensile instability, physics.md §5). ``allow`` keeps the signed value.
+clumps (tensile instability, docs/physics.md (Pressure)). ``allow`` keeps the signed value.
 
 Pressure force. The printed Eq. (6), ``F_i = -V_i sum_j V_j (P_i + P_j)/(2 rho_j) grad W``,
-is not a force: V_j already holds 1/rho_j, so its unit is N m^3/kg (physics.md §1.1).
+is not a force: V_j already holds 1/rho_j, so its unit is N m^3/kg (docs/physics.md (Pressure)).
 Dropping the extra 1/rho_j gives ``-V_i sum_j V_j (P_i+P_j)/2 grad W``, and that form
 still carries Müller's 1/2: ``sum_j V_j (P_i + P_j) grad_i W_ij`` is the SPH estimate of
 grad P (the P_i part sums to ~0), so the /2 halves the pressure gradient and a still
@@ -212,11 +212,12 @@ class PressureForce(Pass):
                        ctx.start, ctx.index, s.force)
 
     def dt_limits(self, ctx, v_max, a_max):
-        # physics.md §4.2's graphics form divides by c (1 + 0.6 alpha) as well: left out,
-        # as in PySPH's cfl h / (c + v). At the shipped alpha <= 0.1 that factor is at most
-        # 6%; at large alpha the artificial viscosity's own viscous limit binds (alpha >
-        # 3.1); the hard cases at alpha = 2 (tests/physics/test_hard_cases.py) run at up to 2.2x
-        # that form's step and stay stable.
+        # the graphics form of this limit also divides by c (1 + 0.6 alpha): left out, as
+        # in PySPH's cfl h / (c + v) (docs/physics.md (Time step)). At the shipped
+        # alpha <= 0.1 that factor is at most 6%; at large alpha the artificial viscosity's
+        # own viscous limit binds (alpha > 3.1); the hard cases at alpha = 2
+        # (tests/physics/test_hard_cases.py) run at up to 2.2x that form's step and stay
+        # stable.
         return (("acoustic_cfl", ctx.rule.cfl * ctx.h / (self.c + v_max)),)
 
 

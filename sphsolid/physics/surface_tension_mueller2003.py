@@ -1,6 +1,6 @@
 """Surface tension, the classic colour-field CSF model: the paper's Eq. (8), after Müller,
 Charypar & Gross 2003, "Particle-based fluid simulation for interactive applications",
-SCA 2003, §4.4 (physics.md §7.1).
+SCA 2003, §4.4 (docs/physics.md (Surface tension)).
 
     c_i      = sum_j V_j W_poly6(x_ij)                (colour of i's own phase)
     n_i      = grad c_i  = sum_j V_j grad W_poly6(x_ij)    (points into the fluid)

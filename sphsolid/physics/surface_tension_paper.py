@@ -12,10 +12,10 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
    The paper's colour, Eq. (9), is 1 on neighbours of *another* phase and 0 on its own,
    with the weight ``rho_i/(rho_i + rho_j)``. That form vanishes at a free surface (there
    are no air particles to be "another phase"), so on its own it gives water no surface
-   tension against air (physics.md §7.4; ``tests/unit/test_surface_tension.py`` shows it is 0
-   on a free surface). We therefore use the *own-phase* colour (1 on i's phase, 0 on other
-   phases and on empty space), which carries the whole delta function at a free surface,
-   and split the gradient exactly into
+   tension against air (``tests/unit/test_surface_tension.py`` shows it is 0 on a free
+   surface; docs/physics.md (Surface tension)). We therefore use the *own-phase* colour
+   (1 on i's phase, 0 on other phases and on empty space), which carries the whole delta
+   function at a free surface, and split the gradient exactly into
 
        grad C_i = G_free,i + sum_k G_k,i ,
        G_free,i = (1/V_i) sum_{all j} (V_i^2 + V_j^2) grad_i W_ij                 (empty space)
@@ -124,7 +124,8 @@ Four steps per time step, each a loop over the neighbour lists (the curvature's 
      is -0.78 K eps and the period from it +16%.
 
    A drop is pushed inward and its pressure rises by 2 sigma / R (Young-Laplace). For a
-   single coefficient this is ``a = -sigma kappa |grad C| n_out / rho`` of physics.md §7.4
+   single coefficient this is ``a = -sigma kappa |grad C| n_out / rho``
+   (docs/physics.md (Surface tension))
    with |grad C| V_i replaced by the area A_i (1 + kappa delta / 2)^2.
 
 Guards for sparse neighbourhoods: an isolated particle or coincident pair has
@@ -531,7 +532,10 @@ def colour_volume(nb, volume, mass, rest_density, out):
 
 
 def capillary_time_step(factor: float, rho_min: float, h: float, sigma_max: float) -> float:
-    """Brackbill, Kothe & Zemach 1992: dt <= factor sqrt(rho h^3 / (2 pi sigma)) (§4.2)."""
+    """Brackbill, Kothe & Zemach 1992: dt <= factor sqrt(rho h^3 / (2 pi sigma)).
+
+    docs/physics.md (Time step): PySPH's factor 0.25 by default.
+    """
     if sigma_max <= 0.0:
         return math.inf
     return factor * math.sqrt(rho_min * h ** 3 / (2.0 * math.pi * sigma_max))

@@ -8,8 +8,8 @@ for the cubic spline; both positive, see ``kernels.laplacian``). The pair term i
 antisymmetric, so linear momentum is conserved. Walls are at rest and take the fluid
 particle's own viscosity (no-slip).
 
-Time-step limit (physics.md §4.2: ``dt <= 0.125 h^2 / nu``, Morris et al. 1997). Between
-materials Eq. (7) gives particle i of material a next to b the pair viscosity
+Time-step limit (``dt <= 0.125 h^2 / nu``, Morris et al. 1997; docs/physics.md (Time step)).
+Between materials Eq. (7) gives particle i of material a next to b the pair viscosity
 ``(mu_a + mu_b) / 2`` on i's density, an effective kinematic viscosity
 ``(mu_a + mu_b) / (2 rho_a)``, which for the light side of an interface exceeds both
 materials' own nu (1:10 at equal nu: 5.5 nu; 1:1000: 500 nu). The limit takes the largest

@@ -33,7 +33,7 @@ def section(cls, doc: str = ""):
 # --------------------------------------------------------------------------- simulation
 @dataclass(frozen=True)
 class TimeStep:
-    """Adaptive time step: the minimum of every active limit (physics.md §4.2)."""
+    """Adaptive time step: the minimum of every active limit (docs/physics.md (Time step))."""
 
     cfl: float = param(0.4, doc="acoustic CFL number: dt <= cfl * h / (c + v_max), h = H/2",
                        lo=0.0, hi=1.0, lo_open=True)

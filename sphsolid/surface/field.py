@@ -1,4 +1,5 @@
-"""Colour-field iso-surfaces of particle sets (Müller et al. 2003; physics.md §8).
+"""Colour-field iso-surfaces of particle sets (Müller et al. 2003; docs/physics.md
+(Surface extraction)).
 
 The colour field of a set of particles is
 
@@ -18,14 +19,15 @@ Conventions (SI units throughout: positions, spacings and H in m, volumes in m^3
   so a smaller density and a larger volume: the field there reaches further out than
   for ``V = d^3``, and a lone droplet (``rho = m W(0)``) still reaches c = 1 at its centre
   instead of vanishing (with ``V = d^3`` its peak is 1/pi).
-* **iso level**: a fraction of the interior value 1. Default 0.6 (physics.md §8: 0.5-0.6;
-  splashsurf's default 0.6). With ``V = d^3`` the field of a half-space of particles is
-  1/2 exactly on the sampled body's boundary (half a spacing beyond the last row), so
-  0.5 would be right; the free-surface volumes above push the surface outwards, and
-  0.6 pulls it back. Measured on a lattice sphere of radius 8 d with ``V = m / rho`` from
-  its own SPH density: volume +2.7% and area +5.8% at iso 0.6 (+7.3% and +8.7% at 0.5).
+* **iso level**: a fraction of the interior value 1. Default 0.6 (the usual 0.5-0.6,
+  docs/physics.md (Surface extraction); splashsurf's default 0.6). With ``V = d^3`` the
+  field of a half-space of particles is 1/2 exactly on the sampled body's boundary (half
+  a spacing beyond the last row), so 0.5 would be right; the free-surface volumes above
+  push the surface outwards, and 0.6 pulls it back. Measured on a lattice sphere of
+  radius 8 d with ``V = m / rho`` from its own SPH density: volume +2.7% and area +5.8% at
+  iso 0.6 (+7.3% and +8.7% at 0.5).
 * **grid spacing**: in units of the particle spacing d. Default 0.35 d: inside the
-  0.25-0.5 d range of physics.md §8 and splashsurf's 0.5-0.75 particle radii (0.25-0.375
+  usual 0.25-0.5 d range and splashsurf's 0.5-0.75 particle radii (0.25-0.375
   d). The same sphere's volume changes by 0.2% between 0.5 d and 0.25 d, so the choice
   is about looks and cost: at 0.5 d silhouettes show grid facets (the cubic kernel of
   support 2 d spans 8 cells), 0.25 d doubles the triangles (and the file and render

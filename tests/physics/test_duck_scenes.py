@@ -1,8 +1,8 @@
 """The paper's duck scenes at half resolution (d = 2 cm), checked against physics
-(physics.md §9.7, §9.9): the heavy duck sinks and comes to rest on the bottom with no water
-inside it, the light duck floats about 10% submerged, the duck under the stream deforms
-and recovers; no NaN, no particle escapes, the water loses less than 1% of its volume
-to compression."""
+(docs/validation.md (Duck scenes)): the heavy duck sinks and comes to rest on the bottom
+with no water inside it, the light duck floats about 10% submerged, the duck under the
+stream deforms and recovers; no NaN, no particle escapes, the water loses less than 1% of
+its volume to compression."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -73,8 +73,8 @@ def check_contained(sim):
 
 def test_duck_sink_reaches_the_bottom_and_rests_with_no_water_inside():
     """The duck lands by 1 s and then stays on the bottom: its mean height moves less
-    than 0.1 d over the last second (measured 0.035 d). It does not come to the rest
-    physics.md §9.9 guesses (v < 0.01 m/s): the 25 J its fall gives the water stay in the
+    than 0.1 d over the last second (measured 0.035 d). It does not come to full rest
+    (v < 0.01 m/s, docs/validation.md (Duck scenes)): the 25 J its fall gives the water stay in the
     tank's sloshing, which weak artificial viscosity (alpha = 0.05) and free-slip walls
     hardly damp (water kinetic plus potential energy 31.0-32.6 J from 1.6 s to 4 s; kinetic
     1.1-2.7 J), and the waves rock the duck: mean speed 0.008-0.06 m/s up to 6 s

@@ -21,7 +21,8 @@ each sample it must hold, for the moving particles:
   runs.
 
 The worst figures of every case are printed (``pytest -s tests/physics/test_hard_cases.py``).
-The long versions are marked slow.
+The long versions are marked slow. The cases, their bounds and their figures:
+docs/validation.md (Hard cases).
 """
 from __future__ import annotations
 

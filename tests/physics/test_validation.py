@@ -1,4 +1,5 @@
-"""Validation against analytic and experimental references (physics.md §9.1, §9.2, §2.4).
+"""Validation against analytic and experimental references (docs/validation.md
+(Hydrostatic tank; Dam break; Two fluids)).
 
 Each case runs a shipped scene at a coarser resolution (``--set``-style overrides) so it
 stays short; the tolerances are the issue's. Measured figures are printed (``pytest -s``).
@@ -25,8 +26,8 @@ def make_sim(name: str, overrides) -> Simulation:
     return sim
 
 
-# Martin & Moyce 1952, n^2 = 2, digitised in PySPH's db_exp_data.py (physics.md §9.2):
-# (T, Z) with T = t sqrt(2 g / a), Z = front / a.
+# Martin & Moyce 1952, n^2 = 2, digitised in PySPH's db_exp_data.py
+# (docs/validation.md (Dam break)): (T, Z) with T = t sqrt(2 g / a), Z = front / a.
 MARTIN_MOYCE = {
     "a=1.125in": [(0.849, 1.245), (1.212, 1.443), (1.602, 1.884), (2.283, 2.689), (2.950, 3.728)],
     "a=2.25in": [(0.832, 1.217), (1.219, 1.474), (1.997, 2.292), (2.547, 2.995)],
@@ -86,9 +87,9 @@ def _interface_run(model: str):
 
 
 def test_two_fluids_interface_number_density_vs_standard():
-    """1:10 layered fluids at rest (physics.md §2.4). With Eq. (5) the interface stays put and
-    speeds stay small; with Eq. (1) the light particles at the interface read a smeared
-    density and the spurious pressure drives strong motion.
+    """1:10 layered fluids at rest (docs/validation.md (Two fluids)). With Eq. (5) the interface
+    stays put and speeds stay small; with Eq. (1) the light particles at the interface read
+    a smeared density and the spurious pressure drives strong motion.
 
     Measured (d = 0.02 m, 1 s): see the printed line; with Eq. (5) the fastest light particle
     reached 0.36-0.49 m/s in different builds and the interface layer moved < 0.1 d; with

@@ -1,4 +1,5 @@
-"""Validation of the elastic solid and its coupling to fluid (physics.md §9.5, §9.7, §9.9).
+"""Validation of the elastic solid and its coupling to fluid (docs/validation.md
+(Cantilever first mode; Floating block; Heavy sphere added mass)).
 
 All slow: each is a full run. Measured figures are printed (``pytest -s -m slow``).
 """
@@ -131,8 +132,8 @@ def test_heavy_sphere_initial_acceleration_includes_added_mass(tmp_path):
     """A sphere of density ratio 10, held fully submerged while the water settles, then
     released: its initial acceleration is g (rho_s - rho_f) / (rho_s + C_a rho_f) with
     C_a = 0.5 (0.857 g), within 10%, and nearer to it than to the 0.9 g of buoyancy
-    without added mass (5% away: a 15% band alone, physics.md's, could not tell them
-    apart). Measured 0.804 g (-6.2%; R = 4 d, and the tank's walls add to C_a)."""
+    without added mass (5% away: a 15% band alone could not tell them apart). Measured
+    0.804 g (-6.2%; R = 4 d, and the tank's walls add to C_a)."""
     d, R = 0.02, 0.08
     text = """
 [simulation]

@@ -1,5 +1,6 @@
-"""Surface tension, validation on a static drop (physics.md §9.4) and on the l = 2
-oscillation of a drop (§9.3), both models side by side.
+"""Surface tension, both models side by side: validation on a static drop
+(docs/validation.md (Young-Laplace pressure)) and on the l = 2 oscillation of a drop
+(docs/validation.md (Rayleigh drop oscillation)).
 
 A water drop (sigma = 0.0728 N/m, R = 1 cm) in zero gravity, from ``scenes/droplet.toml``
 made spherical, at R/d = 10 and H = 2.5 d. It starts on the lattice, so it first sheds
@@ -9,8 +10,8 @@ settle within the run, and a static drop's pressure does not depend on viscosity
 * Young-Laplace: the mean pressure of the particles within R/2 of the centre, averaged
   over the last third of the run, is 2 sigma / R = 14.56 Pa within 25% (paper model).
 * Parasitic currents: after settling, the fastest particle's speed times mu / sigma stays
-  below 1e-2 (physics.md §9.4), every particle stays in the drop, and the speeds do not
-  grow: the last third's maximum is at most that of the middle third.
+  below 1e-2, every particle stays in the drop, and the speeds do not grow: the last
+  third's maximum is at most that of the middle third.
 
 The classic model's pressure jump is computed and printed beside it (the closing note of
 issue 4 quotes both); it is asserted only to be finite, the point being the comparison.
@@ -206,7 +207,7 @@ def test_static_drop_parasitic_currents_small_and_not_growing(drops):
 
 
 # --------------------------------------------------------------------------- Rayleigh
-RAYLEIGH_T = 2 * np.pi / np.sqrt(8 * SIGMA / (RHO * R ** 3))  # l = 2, physics.md §9.3: 0.2603 s
+RAYLEIGH_T = 2 * np.pi / np.sqrt(8 * SIGMA / (RHO * R ** 3))  # l = 2: 0.2603 s
 RAYLEIGH_END = 0.6  # 2.3 periods
 
 
@@ -241,8 +242,8 @@ RAYLEIGH_EPS = 0.05  # the l = 2 amplitude the initial flow gives: r = R (1 + ep
 
 
 def run_rayleigh(model: str, Rd: float = 10.0, end: float = RAYLEIGH_END):
-    """The l = 2 oscillation, physics.md §9.3's velocity-field start: ``scenes/droplet.toml``
-    as shipped (water, sigma = 0.0728 N/m, nu = 1e-6 m^2/s, c = 3 m/s, alpha = 0.1) made a
+    """The l = 2 oscillation, started from a velocity field: ``scenes/droplet.toml`` as
+    shipped (water, sigma = 0.0728 N/m, nu = 1e-6 m^2/s, c = 3 m/s, alpha = 0.1) made a
     sphere of radius R on the lattice at R/d = Rd, given the l = 2
     potential flow u = A (2x, -y, -z) with A = eps omega / 2, which carries it to
     eps = 0.05 a quarter period later. a(t) every 5 ms and the particles beyond 1.5 R."""
@@ -384,14 +385,14 @@ def sessile_drop(tmp_path, pair: float):
 
 def test_a_water_solid_pair_coefficient_makes_water_bead_but_sets_no_young_angle(tmp_path):
     """What the paper's model does at a solid, measured (it has no contact-angle model;
-    physics.md §7 gives none). With the pair coefficient sigma/2, for which Young's
-    relation would give 120 degrees, the drop beads: footprint 4.2 mm, an apparent angle
-    of 144 degrees from its volume (1452 particles of 1 mm^3) and footprint (a cap of 120
-    degrees would stand on 6.4 mm). With no pair coefficient (Young: 90 degrees) the drop's lowest layer
-    spreads over the plate as a film (7.2 mm at 0.5 s, 8.8 mm at 1 s) under a drop that
-    stays round (top 13.5-13.9 mm, 2R = 14 mm). Asserted: the pair coefficient shrinks the
-    footprint by at least 1.4 (measured 1.7) and leaves it within 3.5-5 mm; both drops
-    stay round."""
+    docs/physics.md (Surface tension) gives none). With the pair coefficient sigma/2, for
+    which Young's relation would give 120 degrees, the drop beads: footprint 4.2 mm, an
+    apparent angle of 144 degrees from its volume (1452 particles of 1 mm^3) and footprint
+    (a cap of 120 degrees would stand on 6.4 mm). With no pair coefficient (Young: 90
+    degrees) the drop's lowest layer spreads over the plate as a film (7.2 mm at 0.5 s, 8.8 mm
+    at 1 s) under a drop that stays round (top 13.5-13.9 mm, 2R = 14 mm). Asserted: the
+    pair coefficient shrinks the footprint by at least 1.4 (measured 1.7) and leaves it
+    within 3.5-5 mm; both drops stay round."""
     foot_pair, top_pair = sessile_drop(tmp_path, 0.0364)
     foot_none, top_none = sessile_drop(tmp_path, 0.0)
     print(f"sessile drop R = 7 mm: footprint {foot_pair * 1e3:.2f} mm with the pair "

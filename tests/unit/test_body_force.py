@@ -24,7 +24,8 @@ def test_gravity_ramp_reaches_half_at_half_time_and_full_after():
     p = BodyForce(g, ramp=0.4)
     np.testing.assert_allclose(p.gravity(0.0), 0.0, atol=1e-15)
     np.testing.assert_allclose(p.gravity(0.2), 0.5 * g, rtol=1e-12)
-    # the sinusoidal shape (physics.md §9.1), not a linear ramp: (1 - cos(pi/4)) / 2 at T/4
+    # the sinusoidal shape (docs/physics.md (Time step)), not a linear ramp:
+    # (1 - cos(pi/4)) / 2 at T/4
     np.testing.assert_allclose(p.gravity(0.1), 0.5 * (1.0 - np.cos(0.25 * np.pi)) * g,
                                rtol=1e-12)
     np.testing.assert_allclose(p.gravity(0.3), 0.5 * (1.0 - np.cos(0.75 * np.pi)) * g,

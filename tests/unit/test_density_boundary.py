@@ -1,5 +1,5 @@
 """Density (paper Eq. (1) and Eq. (5)) and the Akinci 2012 walls with their flat-wall
-calibration (physics.md §2.3, §2.4, §6.1).
+calibration (docs/physics.md (Kernel and density; Kernel identities; Walls)).
 
 * A lattice at rest with ``m = rho0 / lattice_sum`` has its rest density in the interior,
   for both density models and both kernel sets.
@@ -188,13 +188,13 @@ def test_closed_box_floor_layer_has_rest_density(tmp_path):
     # the pressure of the EOS follows: zero on the calibrated floor
     np.testing.assert_allclose(s.pressure[nb:][first], 0.0, atol=1e-6 * 20.0 ** 2 * 1000.0)
 
-    # the calibration factor for cubic H = 2d, two layers (physics.md §6.1: 1.026 -> 1)
+    # the calibration factor for cubic H = 2d, two layers (docs/physics.md (Walls): 1.026 -> 1)
     cal = asm.wall_calibration
     assert cal == pytest.approx(flat_wall_calibration(asm.kernels.value, asm.d, asm.H, 2, delta0),
                                 rel=1e-14)
     assert 0.82 < cal < 0.88, cal
 
-    # Akinci's V_b as is: 1.176 d^3 under the interior of the floor (physics.md §9.8)
+    # Akinci's V_b as is: 1.176 d^3 under the interior of the floor (docs/physics.md (Walls))
     raw_vb = s.volume[:nb] / cal
     np.testing.assert_allclose(raw_vb, akinci_volumes(s.x[:nb], asm.kernels.value, asm.H),
                                rtol=1e-12)
@@ -231,9 +231,9 @@ def test_closed_box_floor_layer_has_rest_density(tmp_path):
 @pytest.mark.parametrize("rho0", [100.0, 10000.0])
 def test_wall_term_weighs_as_the_fluid_it_stands_in_for(tmp_path, rho0):
     """The wall term is rho0_i sum_b V_b W_ib with the fluid particle's own rest density
-    (physics.md §2.4): a 100 or 10,000 kg/m^3 fluid on the calibrated floor has its rest
-    density there, as water does (a hard-coded 1000 would give 10x or 0.1x the wall
-    share)."""
+    (docs/physics.md (Kernel and density)): a 100 or 10,000 kg/m^3 fluid on the calibrated
+    floor has its rest density there, as water does (a hard-coded 1000 would give 10x or
+    0.1x the wall share)."""
     scene, asm = box_scene(tmp_path, rho0=rho0)
     sim = Simulation(scene, asm)
     sim.refresh_fields()

@@ -1,7 +1,8 @@
-"""Kernel identities (physics.md §2.1-§2.5, §9.8 item 1).
+"""Kernel identities (docs/physics.md (Kernel and density; Kernel identities);
+docs/validation.md (Kernel and unit identities)).
 
 Every check here is computed from the package's kernel functions; the only numbers typed in
-are the reference values of physics.md and the tolerances, each explained where it is used.
+are the reference values of docs/physics.md and the tolerances, each explained where it is used.
 
 Radial integrals use Gauss-Legendre quadrature on the pieces where each integrand is smooth
 (breakpoints at H/4 and H/2, the cubic spline's joint). ``4 pi r^2 W(r)`` is a polynomial
@@ -203,8 +204,9 @@ def test_brookshaw_laplacian_reproduces_lap_r2():
 
 
 def test_brookshaw_matches_its_formula():
-    """physics.md §4.2's L = -2 r W'/(r^2 + 0.01 H^2), with W' taken by central differences
-    of the kernel's values (not the package's own dw, which the weight is made from)."""
+    """Brookshaw's L = -2 r W'/(r^2 + 0.01 H^2) (docs/physics.md (Kernel and density)), with W'
+    taken by central differences of the kernel's values (not the package's own dw, which
+    the weight is made from)."""
     for q in RADII:
         r = q * H
         e = 1e-6 * H
@@ -246,7 +248,7 @@ def test_lattice_sum_poly6_and_neighbour_count(ratio, expected, count):
     assert K.lattice_sum(K.POLY6, D, Hl) * D ** 3 == pytest.approx(expected, abs=1e-3)
     off = lattice_offsets(D, Hl)
     r = np.linalg.norm(off, axis=1)
-    assert int(np.sum((r > 0) & (r < Hl))) == count  # physics.md §2.3 neighbour column
+    assert int(np.sum((r > 0) & (r < Hl))) == count  # docs/physics.md (Kernel identities)
 
 
 @pytest.mark.parametrize("ratio,diag_tol", [(2.0, 0.025), (2.6, 0.007)])
@@ -273,5 +275,5 @@ def test_lattice_gradient_identities_cubic(ratio, diag_tol):
     assert np.max(np.abs(off_diag)) < 1e-12
     # the three diagonal entries are equal by cubic symmetry
     assert np.ptp(np.diag(T)) < 1e-12
-    # physics.md §2.3 table: 1.020 at H = 2d, 0.994 at H = 2.6d
+    # docs/physics.md (Kernel identities): 1.020 at H = 2d, 0.994 at H = 2.6d
     assert T[0, 0] == pytest.approx({2.0: 1.020, 2.6: 0.994}[ratio], abs=1e-3)

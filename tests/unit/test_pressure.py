@@ -3,10 +3,11 @@ every pair force (pressure, Eq. (7) viscosity, Monaghan 1992 artificial viscosit
 
 * A linear pressure field on an interior simple-cubic lattice must give ``F_i/V_i = -grad P``
   up to the lattice identity factor ``sum_j V (x_j - x_i)_a (grad_i W_ij)_a`` (1.020 for the
-  cubic spline with H = 2d, physics.md §2.3), which the test recomputes with numpy. The same
-  lattice shows that the paper's printed 1/2 (physics.md §1.1) would halve the gradient.
+  cubic spline with H = 2d, docs/physics.md (Kernel identities)), which the test
+  recomputes with numpy. The same lattice shows that the paper's printed 1/2
+  (docs/physics.md (Pressure)) would halve the gradient.
 * The EOS is checked against its formulas, its negative-pressure policy and its per-phase
-  rest density (physics.md §4.1).
+  rest density (docs/physics.md (Pressure)).
 * Every pair term is antisymmetric in (i, j), so over a random cloud without walls the
   forces sum to zero to rounding.
 * The density-weighted pair pressure between two fluids (Adami, Hu & Adams 2013, Eq. (7);
@@ -88,12 +89,12 @@ def test_linear_pressure_field_gives_minus_grad_p(axis):
     assert len(inner) == (n - 4) ** 3
     f_per_v = force[inner] / volume[inner, None]
 
-    # the lattice identity: F_i / V_i = -M^T G with M the (diagonal) identity matrix of §2.5
+    # the lattice identity: F_i / V_i = -M^T G with M the (diagonal) identity matrix
     M = identity_factor(kid, d, H, V)
     np.testing.assert_allclose(M - np.diag(np.diag(M)), 0.0, atol=1e-12)
     factor = M[0, 0]
     np.testing.assert_allclose(np.diag(M), factor, rtol=1e-12)
-    assert factor == pytest.approx(1.020, abs=1e-3)  # physics.md §2.3, cubic H = 2d
+    assert factor == pytest.approx(1.020, abs=1e-3)  # docs/physics.md (Kernel identities)
     np.testing.assert_allclose(f_per_v, np.broadcast_to(-factor * G, f_per_v.shape), rtol=0,
                                atol=1e-9 * np.linalg.norm(G))
 
@@ -101,7 +102,8 @@ def test_linear_pressure_field_gives_minus_grad_p(axis):
     err = np.linalg.norm(f_per_v + G[None, :], axis=1) / np.linalg.norm(G)
     assert err.max() < 0.025, err.max()
 
-    # the paper's printed factor 1/2 (physics.md §1.1) would give half of grad P: ~50% off.
+    # the paper's printed factor 1/2 (docs/physics.md (Pressure)) would give half of
+    # grad P: ~50% off.
     # This is the deviation documented in pressure_wcsph.py: the consistent form has no 1/2.
     err_half = np.linalg.norm(0.5 * f_per_v + G[None, :], axis=1) / np.linalg.norm(G)
     assert np.all(np.abs(err_half - 0.5) < 0.025), err_half

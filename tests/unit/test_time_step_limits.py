@@ -1,7 +1,7 @@
-"""The values of the time-step limits (physics.md §4.2) and the integrator's order, each
-computed here from its own formula: tests/cli/test_run.py checks that the step takes the
-smallest limit and lands on the frames, with the limits rebuilt from the assembly's own
-numbers, so a wrong constant, length or speed there would go unseen."""
+"""The values of the time-step limits (docs/physics.md (Time step)) and the integrator's
+order, each computed here from its own formula: tests/cli/test_run.py checks that the step
+takes the smallest limit and lands on the frames, with the limits rebuilt from the
+assembly's own numbers, so a wrong constant, length or speed there would go unseen."""
 from __future__ import annotations
 
 import math
@@ -115,8 +115,8 @@ def test_elastic_limit_is_the_cfl_number_over_the_p_wave_speed():
 
 
 def test_capillary_limit():
-    """droplet.toml: dt <= 0.25 sqrt(rho h^3 / (2 pi sigma)) (physics.md §4.2, PySPH's
-    factor), water's sigma = 0.0728 N/m."""
+    """droplet.toml: dt <= 0.25 sqrt(rho h^3 / (2 pi sigma)) (PySPH's factor,
+    docs/physics.md (Time step)), water's sigma = 0.0728 N/m."""
     scene, asm, lim = limits("droplet.toml")
     water = scene.materials[0]
     h = 0.5 * scene.simulation.support_ratio * scene.simulation.particle_spacing
@@ -125,9 +125,9 @@ def test_capillary_limit():
 
 
 def test_integrator_is_symplectic_euler():
-    """v is kicked first and x drifts with the new v (physics.md §10): a free fall of n
-    steps from rest reaches x0 - g dt^2 n (n + 1) / 2, to round-off. Forward Euler (x with
-    the old v) would give n (n - 1) / 2: 1e-3 m off here."""
+    """v is kicked first and x drifts with the new v (docs/physics.md (Time step)): a free
+    fall of n steps from rest reaches x0 - g dt^2 n (n + 1) / 2, to round-off. Forward
+    Euler (x with the old v) would give n (n - 1) / 2: 1e-3 m off here."""
     n, dt, g = 100, 1e-3, 9.81
     x = np.array([[0.0, 0.0, 1.0]])
     v = np.zeros((1, 3))
