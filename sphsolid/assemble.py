@@ -197,7 +197,8 @@ def available_memory() -> int:
 def estimate_particles(scene) -> float:
     """Particle count from the shapes' volumes (each clipped to the container: a body
     beyond it is refused by the sampler), the wall shell and the emitters' budgets, before
-    any sampling. A mesh body counts as its container share at most. A float: an absurd
+    any sampling. A mesh body counts as its container share at most, and a solid inside a
+    fluid body is counted in both (an upper bound: it carves the fluid). A float: an absurd
     scene may need more particles than any integer type holds."""
     d = float(scene.simulation.particle_spacing)
     c = scene.container
@@ -258,11 +259,12 @@ def assemble(scene, file="") -> Assembly:
     hi = np.asarray(c.upper, float)
     lattice = Lattice(origin=lo, spacing=d)
     cells = np.floor((hi - lo) / d + 1e-9).astype(np.int64)
-    try:
-        positions = sample_bodies(scene.bodies, lattice, cells, hi)
+    materials = {m.name: (i, m) for i, m in enumerate(scene.materials)}
+    fluid = [materials[b.material][1].kind == "fluid" for b in scene.bodies]
+    try:  # a solid inside a fluid body carves the fluid's particles out
+        positions = sample_bodies(scene.bodies, lattice, cells, hi, fluid)
     except GeometryError as exc:
         raise SceneError(file, exc.key, exc.message) from None
-    materials = {m.name: (i, m) for i, m in enumerate(scene.materials)}
 
     walls = sample_walls(c.type, lo, hi, d, c.layers)
     cal = flat_wall_calibration(kernels.value, d, H, c.layers, delta0)

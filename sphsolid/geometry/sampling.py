@@ -3,6 +3,10 @@
 Every body is sampled on the simple cubic lattice ``origin + (k + 1/2) d`` anchored at the
 container's lower corner, so bodies that touch pack without gaps or overlaps, and an
 overlap is simply a lattice site claimed twice.
+
+A solid body placed inside a fluid body carves it: the fluid's sites that a solid claims
+are dropped, so the fluid fills around the solid at one spacing from its particles, as
+two touching boxes do. Two solids, or two fluids, claiming one site are refused.
 """
 from __future__ import annotations
 
@@ -103,11 +107,18 @@ def sample_body(body, lattice: Lattice, key: str, cells=None) -> np.ndarray:
     return idx
 
 
-def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, container_upper):
+def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, container_upper,
+                  fluid=None):
     """Sample all bodies; refuse bodies outside the container or overlapping each other.
 
-    Returns a list of (M_b, 3) position arrays [m], one per body.
+    ``fluid``: per body, whether its material is a fluid (default: none is). A solid may
+    overlap a fluid: the fluid's sites that any solid claims are dropped (carved out),
+    whatever the order of the bodies. Two solids, or two fluids, sharing a site are
+    refused, as is a fluid left with no site.
+
+    Returns a list of (M_b, 3) position arrays [m], one per body (a fluid's carved).
     """
+    fluid = np.zeros(len(bodies), dtype=bool) if fluid is None else np.asarray(fluid, bool)
     all_idx = []
     for b, body in enumerate(bodies):
         key = f"bodies[{b}]"
@@ -125,17 +136,32 @@ def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, contain
             raise GeometryError(key, f"body {body.name!r} extends outside the container "
                                      f"({int(outside.sum())} particles, e.g. at {p.round(6).tolist()} m)")
         all_idx.append(idx)
-    # overlap: a site claimed by two bodies
-    if len(all_idx) > 1:
-        dims = container_cells.astype(np.int64)
-        lin = [(i[:, 2] * dims[1] + i[:, 1]) * dims[0] + i[:, 0] for i in all_idx]
-        owner = np.concatenate([np.full(len(l), b) for b, l in enumerate(lin)])
-        flat = np.concatenate(lin)
-        order = np.argsort(flat, kind="stable")
-        dup = np.nonzero(flat[order][1:] == flat[order][:-1])[0]
-        if len(dup):
-            a, b = sorted((owner[order][dup[0]], owner[order][dup[0] + 1]))
-            n = len(dup)
-            raise GeometryError(f"bodies[{b}]", f"body {bodies[b].name!r} overlaps body "
-                                                f"{bodies[a].name!r} ({n} shared particle sites)")
+    if len(all_idx) < 2:
+        return [lattice.position(i) for i in all_idx]
+    dims = container_cells.astype(np.int64)
+    lin = [(i[:, 2] * dims[1] + i[:, 1]) * dims[0] + i[:, 0] for i in all_idx]
+    # overlap: a site claimed by two bodies of the same kind (sorted by kind, then site, so
+    # that a solid's site shared with a fluid never hides a fluid-fluid or solid-solid pair)
+    owner = np.concatenate([np.full(len(l), b) for b, l in enumerate(lin)])
+    flat = np.concatenate(lin)
+    same = fluid[owner]
+    order = np.lexsort((owner, flat, same))
+    f, o, k = flat[order], owner[order], same[order]
+    dup = np.nonzero((f[1:] == f[:-1]) & (k[1:] == k[:-1]))[0]
+    if len(dup):
+        a, b = sorted((o[dup[0]], o[dup[0] + 1]))
+        n = len(dup)
+        raise GeometryError(f"bodies[{b}]", f"body {bodies[b].name!r} overlaps body "
+                                            f"{bodies[a].name!r} ({n} shared particle sites)")
+    # carving: a fluid keeps the sites no solid claims
+    solid_sites = [l for l, fl in zip(lin, fluid) if not fl]
+    if solid_sites and fluid.any():
+        claimed = np.unique(np.concatenate(solid_sites))
+        for b in np.nonzero(fluid)[0]:
+            keep = ~np.isin(lin[b], claimed, assume_unique=False)
+            if not keep.any():
+                raise GeometryError(f"bodies[{b}]", f"fluid body {bodies[b].name!r} lies "
+                                                    f"wholly inside solid bodies: no particle "
+                                                    f"of it is left")
+            all_idx[b] = all_idx[b][keep]
     return [lattice.position(i) for i in all_idx]

@@ -415,6 +415,50 @@ def test_overlapping_bodies(write, capsys):
     assert_scene_error(capsys, path, "bodies[1]", "'block'", "'slab'", "overlaps")
 
 
+JELLY = """
+[[materials]]
+name = "jelly"
+kind = "solid"
+density = 1200.0
+youngs_modulus = 1.0e5
+
+[physics.elasticity]
+"""
+
+
+def jelly_box(name, lower, upper):
+    return textwrap.dedent(f"""
+    [[bodies]]
+    name = "{name}"
+    material = "jelly"
+    shape = "box"
+    lower = {lower}
+    upper = {upper}
+    """)
+
+
+def test_overlapping_solids_are_refused(write, capsys):
+    """Two solids sharing sites are refused as two fluids are, inside a fluid or not."""
+    solids = (jelly_box("cube", [0.0, 0.0, 0.0], [0.04, 0.04, 0.04])
+              + jelly_box("brick", [0.02, 0.0, 0.0], [0.06, 0.04, 0.04]))
+    path = write(scene_text(bodies=BODY + solids, extra=JELLY))
+    assert_scene_error(capsys, path, "bodies[2]", "'brick'", "'cube'", "overlaps",
+                       "(4 shared particle sites)")
+
+
+def test_a_solid_inside_the_water_carves_it(write, capsys):
+    """A solid that overlaps a fluid body is valid, in either order, and validate's body
+    lines count the carved fluid: the 27 sites of the water less the cube's 8."""
+    cube = jelly_box("cube", [0.0, 0.0, 0.0], [0.04, 0.04, 0.04])
+    for bodies in (BODY + cube, cube + BODY):
+        path = write(scene_text(bodies=bodies, extra=JELLY))
+        rc, out, err = run_cli(capsys, "validate", path)
+        assert rc == ExitCode.OK, err
+        assert _moving_count(out) == 27
+        assert re.search(r"body 'block'\s+fluid\s+'water'\s+19 particles", out), out
+        assert re.search(r"body 'cube'\s+solid\s+'jelly'\s+8 particles", out), out
+
+
 def test_touching_bodies_are_fine(write, capsys):
     """Control for the overlap case: boxes that share a face claim no common lattice site."""
     second = textwrap.dedent("""
