@@ -257,8 +257,11 @@ def keys_markdown() -> str:
              "Every key a scene file (TOML) may set, with its unit (SI), default and bounds.",
              "This page is made by `sphsolid keys --markdown > docs/scenes.md` from the "
              "schema", "(`sphsolid/scene/schema.py`); a test fails when it is out of date. "
-             "The README's", "Scenes section shows a complete scene. A `[physics.*]` table "
-             "turns its effect on:", "a scene without it does not simulate that effect.", ""]
+             "The README's", "tutorial shows a complete scene, `scenes/submerged_sphere.toml`. "
+             "A `[physics.*]`", "table turns its effect on: a scene without it does not "
+             "simulate that effect.", "Bodies may touch but not overlap, except that a solid "
+             "placed inside a fluid body", "carves its particles out: the fluid fills around "
+             "it.", ""]
     table = None
     for key, tname, default, unit, meta, doc in iter_keys():
         head, _, name = key.rpartition(".")

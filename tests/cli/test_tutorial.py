@@ -1,5 +1,5 @@
-"""The tutorial scene ``scenes/submerged_sphere.toml`` runs: the jelly sphere sinks through
-the water, which stays near its rest density.
+"""The README's tutorial: the scene it shows is ``scenes/submerged_sphere.toml`` as shipped,
+and it runs: the jelly sphere sinks through the water, which stays near its rest density.
 
 The run is the shipped scene cut to 0.2 s (about 900 steps of 4,096 particles, a few
 seconds on one thread). Bounds, set from the full 1 s run (the sphere's centre 3.3 cm
@@ -11,6 +11,7 @@ compresses by 0.2 mm at most), and in every frame the water's compression
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import meshio
@@ -30,6 +31,21 @@ def one_thread():
     n = numba.get_num_threads()
     yield
     numba.set_num_threads(n)
+
+
+def test_readme_shows_the_tutorial_scene_as_shipped():
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    section = readme.split("## Tutorial: your own scene", 1)
+    assert len(section) == 2, "the README has no tutorial section"
+    block = re.search(r"```toml\n(.*?)```", section[1], re.DOTALL)
+    assert block, "the tutorial section shows no TOML block"
+    assert block.group(1) == SCENE.read_text(encoding="utf-8"), (
+        "the README's tutorial scene differs from scenes/submerged_sphere.toml")
+    for command in ("sphsolid validate scenes/submerged_sphere.toml",
+                    "sphsolid run scenes/submerged_sphere.toml",
+                    "sphsolid mesh out/submerged_sphere",
+                    "sphsolid render out/submerged_sphere"):
+        assert command in section[1], command
 
 
 def test_tutorial_scene_runs_and_the_sphere_sinks(tmp_path, capsys):
