@@ -144,9 +144,9 @@ def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, contain
     # that a solid's site shared with a fluid never hides a fluid-fluid or solid-solid pair)
     owner = np.concatenate([np.full(len(l), b) for b, l in enumerate(lin)])
     flat = np.concatenate(lin)
-    same = fluid[owner]
-    order = np.lexsort((owner, flat, same))
-    f, o, k = flat[order], owner[order], same[order]
+    owner_fluid = fluid[owner]
+    order = np.lexsort((owner, flat, owner_fluid))
+    f, o, k = flat[order], owner[order], owner_fluid[order]
     dup = np.nonzero((f[1:] == f[:-1]) & (k[1:] == k[:-1]))[0]
     if len(dup):
         a, b = sorted((o[dup[0]], o[dup[0] + 1]))
@@ -158,7 +158,7 @@ def sample_bodies(bodies, lattice: Lattice, container_cells: np.ndarray, contain
     if solid_sites and fluid.any():
         claimed = np.unique(np.concatenate(solid_sites))
         for b in np.nonzero(fluid)[0]:
-            keep = ~np.isin(lin[b], claimed, assume_unique=False)
+            keep = ~np.isin(lin[b], claimed)
             if not keep.any():
                 raise GeometryError(f"bodies[{b}]", f"fluid body {bodies[b].name!r} lies "
                                                     f"wholly inside solid bodies: no particle "
