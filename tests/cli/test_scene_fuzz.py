@@ -372,7 +372,8 @@ def check_one(path, sets, tally) -> None:
             tally["loaded, too large to assemble here"] += 1
             return
         with contextlib.redirect_stdout(out):
-            rc = cli.cmd_validate(SimpleNamespace(scene=path, set=sets))
+            rc = cli.cmd_validate(SimpleNamespace(scene=path, set=sets, estimate=False,
+                                                  threads=None))
         assert rc == ExitCode.OK
         assert f"{path}: valid" in out.getvalue()
         tally["loaded and assembled"] += 1
