@@ -548,9 +548,10 @@ def test_one_particle_thick_fluid_sheet(tmp_path):
 
 def test_one_particle_thick_elastic_sheet(tmp_path):
     """An elastic sheet one particle thick (its correction matrix has rank 2) falls 4 cm
-    onto the floor: it must keep its shape and gain no energy. Before fd092c1 it started
-    with 4.3 J of elastic energy (E_nn = -1/2 at rest), grew to 1.18x in its plane and
-    moved at 2.6 m/s with no gravity."""
+    onto the floor: it must keep its shape and gain no energy. A correction matrix that
+    is inverted as if it had full rank reads the sheet as strained at rest (E_nn = -1/2,
+    4.3 J of elastic energy): it then grows to 1.18x in its plane and moves at 2.6 m/s
+    with no gravity."""
     bodies = [box("sheet", "solid", (0.02, 0.02, 0.04), (0.18, 0.1, 0.06))]
     data = scene_dict([solid(1000.0, 1e5)], bodies, upper=(0.2, 0.2, 0.2),
                       pressure={"speed_of_sound": 15.0})

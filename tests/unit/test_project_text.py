@@ -28,6 +28,8 @@ HISTORY = [
         r"\brev" + r"iew, ",                        # '(review, session 14: ...)'
         r"\(rev" + r"iew\b",                        # '(review)'
         r"\bbef" + r"ore \(",                       # 'before (found in ...), X was ...'
+        # 'before fd092c1 it started ...': a git hash, hex digits with a letter and a digit
+        r"\b(bef" + r"ore|since|until) (?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b",
     )
 ]
 
@@ -78,8 +80,9 @@ def history_lines() -> list[str]:
 def test_the_patterns_match_history_and_not_reasons():
     history = ["(found in review, session 14: exit 6)", "measured in Session 9",
                "sessions 12-14", "Before (the fix), X happened", "(review)",
-               "a second Ctrl-C (review, s. 14)"]
+               "a second Ctrl-C (review, s. 14)", "Before " + "fd092c1 it started"]
     reasons = ["measured: 0.49 m/s, fluid 2.3%", "start_new_session=True",
+               "before decade 1 ends", "since 1e-9 d is far below", "until 1000000 steps",
                "the review of a scene", "before the first frame", "a session of its own"]
     assert all(any(p.search(s) for p in HISTORY) for s in history)
     assert not any(p.search(s) for p in HISTORY for s in reasons)
