@@ -18,6 +18,10 @@ from .povray import (FFMPEG, FFMPEG_PACKAGE, POVRAY, POVRAY_PACKAGE, join_video,
                      missing_tool_message, render_frame, render_is_current)
 
 
+def _frames(n: int) -> str:
+    """``1 frame``, ``3 frames``."""
+    return f"{n} frame{'s' * (n != 1)}"
+
 def _mesh_one(k, threads, out, settings, force):
     return mesh_frame(out, k, settings, force=force)
 
@@ -99,7 +103,7 @@ def mesh_command(args) -> int:
         remove_stale_temporaries(run.mesh_dir())
         settings = Settings(iso=args.iso, grid=args.grid, solids=args.solids)
         progress = FrameProgress("mesh", len(frames), quiet=args.quiet)
-        progress.message(f"sphsolid mesh: {len(frames)} frames of {run.out} -> "
+        progress.message(f"sphsolid mesh: {_frames(len(frames))} of {run.out} -> "
                          f"{run.mesh_dir()}: iso {settings.iso:g}, grid {settings.grid:g} d "
                          f"= {settings.grid * run.d:.4g} m, solids from meshes: "
                          f"{settings.solids}; up to {_jobs(args)} jobs")
@@ -132,7 +136,7 @@ def render_command(args) -> int:
         remove_stale_temporaries(run.mesh_dir())
         remove_stale_temporaries(run.out / layout.RENDER)
         progress = FrameProgress("render", len(frames), quiet=args.quiet)
-        progress.message(f"sphsolid render: {len(frames)} frames of {run.out} -> "
+        progress.message(f"sphsolid render: {_frames(len(frames))} of {run.out} -> "
                          f"{run.out / layout.RENDER}: {args.width}x{args.height}, antialias "
                          f"{args.antialias:g}; up to {_jobs(args)} jobs "
                          f"(frames without meshes are meshed first)")

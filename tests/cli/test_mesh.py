@@ -671,3 +671,14 @@ def test_mesh_removes_the_temporary_files_a_killed_run_left(tmp_path, capsys):
     assert not left & set(stale)
     assert {".keep", "notes.txt"} <= left
 
+
+
+def test_the_start_line_counts_frames_in_words(tmp_path, capsys):
+    from sphsolid.cli import main
+
+    out = make_run(tmp_path)
+    assert main(["mesh", str(out), "--frames", "0", "--jobs", "1"]) == 0
+    err = capsys.readouterr().err
+    assert f"sphsolid mesh: 1 frame of {out}" in err and "1 frame meshed" in err, err
+    assert main(["mesh", str(out), "--frames", "0:2", "--jobs", "1", "--force"]) == 0
+    assert f"sphsolid mesh: 2 frames of {out}" in capsys.readouterr().err
