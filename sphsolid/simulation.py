@@ -252,8 +252,10 @@ class Run:
     ``resume``: a checkpoint (``checkpoint.read``) of this scene in ``out``; it is checked
     and restored before anything is written, and the run goes on after its frame."""
 
-    def __init__(self, sim: Simulation, out, scene_text: str, progress=None, resume=None):
+    def __init__(self, sim: Simulation, out, scene_text: str, progress=None, resume=None,
+                 on_frame=None):
         self.sim = sim
+        self.on_frame = on_frame  # on_frame(k, sim) after frame k is written (api.run)
         self.out = Path(out)
         self.progress = progress
         self.frames: list[dict] = []
@@ -351,6 +353,8 @@ class Run:
                          self.fingerprint,
                          self.wall_before + time.perf_counter() - self.wall_start,
                          self.resumes)
+        if self.on_frame is not None:
+            self.on_frame(k, self.sim)
 
     def execute(self) -> None:
         sim = self.sim

@@ -1,0 +1,120 @@
+"""sphsolid from Python: load a scene, run it with a call per frame, read a run's frames.
+
+    from sphsolid import api
+
+    scene = api.load_scene("scenes/dam_break.toml", set=["simulation.end_time=0.2"])
+    api.run("scenes/dam_break.toml", out="out/dam", set=["simulation.end_time=0.2"],
+            on_frame=lambda f: print(f.index, f.time, f.x[:, 0].max()))
+    for f in api.read_frames("out/dam"):
+        print(f.time, f.v[f.kind == 0].mean(axis=0))
+
+``run`` writes what ``sphsolid run`` writes (frames, ``run.json``, the checkpoint) and
+raises what the command reports as an error: a :class:`~sphsolid.errors.CommandError`
+subclass whose ``code`` is the command's exit code (a bad scene: ``SceneError``; an OUT
+that holds another run: ``OutputError``; a run that goes unstable: ``RunUnstable``, its
+finished frames kept). Units are SI: m, s, kg/m^3, Pa, m/s.
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator, Optional
+
+import numpy as np
+
+from .errors import OutputError, RunUnstable
+from .io import layout
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The moving particles of one frame, in id order (row k is particle k in every
+    frame; emitted particles are appended as they appear)."""
+
+    index: int               # frame number: 0 is the start
+    time: float              # simulated time [s]
+    x: np.ndarray            # (n, 3) positions [m]
+    v: np.ndarray            # (n, 3) velocities [m/s]
+    density: np.ndarray      # (n,) [kg/m^3]
+    pressure: np.ndarray     # (n,) [Pa]
+    kind: np.ndarray         # (n,) 0 fluid, 1 solid
+    body: np.ndarray         # (n,) index of the body or emitter the particle came from
+    id: np.ndarray           # (n,) particle id
+
+
+def load_scene(path, set=()):
+    """The scene of ``path`` (a TOML file) with ``set`` overrides (``"key=value"``, as
+    ``--set``), checked; raises ``SceneError`` naming the file and key."""
+    from .scene import load_scene as _load
+
+    return _load(path, list(set))
+
+
+def _frame_of(k: int, sim) -> Frame:
+    s = sim.state
+    sl = s.moving
+    order = s.id_order()  # as the frame files have them
+    take = lambda a: np.array(a[sl][order])  # noqa: E731 - a copy, in id order
+    return Frame(index=k, time=float(sim.t), x=take(s.x), v=take(s.v),
+                 density=take(s.density), pressure=take(s.pressure), kind=take(s.kind),
+                 body=take(s.body), id=take(s.id))
+
+
+def run(path, out=None, *, set=(), on_frame: Optional[Callable[[Frame], None]] = None,
+        threads: Optional[int] = None, overwrite: bool = False) -> dict:
+    """Run the scene ``path`` (with ``set`` overrides) into ``out`` (default: the scene's
+    ``output.dir``), calling ``on_frame(frame)`` after each frame is written, frame 0
+    included. ``threads``: Numba threads (default: the scene's ``simulation.threads``).
+    Returns the run's record (``run.json``)."""
+    import json
+
+    from .assemble import assemble
+    from .cli import _prepare_out
+    from .scene import dump_scene
+    from .simulation import Run, Simulation
+    from .step import Unstable
+    from .surface.jobs import set_threads
+
+    scene = load_scene(path, set)
+    asm = assemble(scene, path)
+    out = Path(out if out is not None else scene.output.dir)
+    set_threads(threads if threads is not None else scene.simulation.threads)
+    try:
+        _prepare_out(out, overwrite, path)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(str(exc)) from None
+    sim = Simulation(scene, asm)
+    hook = None if on_frame is None else (lambda k, s: on_frame(_frame_of(k, s)))
+    runner = Run(sim, out, dump_scene(scene), on_frame=hook)
+    try:
+        runner.execute()
+    except Unstable as exc:
+        raise RunUnstable(f"{path}: unstable at t = {runner.failure['time']:.6g} s: {exc}; "
+                          f"{len(runner.frames)} finished frames kept in {out}") from None
+    return json.loads((out / layout.RUN_RECORD).read_text(encoding="utf-8"))
+
+
+def read_frames(out) -> Iterator[Frame]:
+    """The frames of the run in ``out``, in order, as numpy arrays (float64 positions and
+    fields, as written: float32 precision)."""
+    import meshio
+
+    out = Path(out)
+    pvd = out / layout.PVD
+    if not pvd.is_file():
+        raise OutputError(f"{out} holds no run's frames: {pvd} is missing")
+    for ds in ET.parse(pvd).getroot().iter("DataSet"):
+        f = out / ds.get("file")
+        k = int(layout.FRAME_RE.match(f.name).group(1))
+        m = meshio.read(f)
+        pd = m.point_data
+        yield Frame(index=k, time=float(ds.get("timestep")),
+                    x=np.asarray(m.points, dtype=np.float64),
+                    v=np.asarray(pd["velocity"], dtype=np.float64),
+                    density=np.asarray(pd["density"], dtype=np.float64),
+                    pressure=np.asarray(pd["pressure"], dtype=np.float64),
+                    kind=np.asarray(pd["kind"]).astype(np.int64),
+                    body=np.asarray(pd["body"]).astype(np.int64),
+                    id=np.asarray(pd["id"]).astype(np.int64))
