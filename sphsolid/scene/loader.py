@@ -221,6 +221,13 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
                              f"each of r, g, b must be between 0 and 1, got {list(m.color)}")
     if not scene.bodies:
         raise SceneError(file, "bodies", "the scene has no [[bodies]]")
+    cam = scene.render
+    if cam.eye is not None and cam.look_at is not None:
+        view = [a - b for a, b in zip(cam.look_at, cam.eye)]
+        if math.hypot(view[0], view[1]) <= 1e-9 * max(1.0, abs(view[2])):
+            # POV-Ray's sky is +z: a camera looking straight up or down has no "up"
+            raise SceneError(file, "render.look_at", "must not be straight above, below or "
+                                                     "at render.eye")
     body_names = [b.name for b in scene.bodies]
     c = scene.container
     if any(u <= l for l, u in zip(c.lower, c.upper)):

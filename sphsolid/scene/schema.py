@@ -93,6 +93,23 @@ class Output:
     particles: bool = param(True, doc="write OUT/particles/frame_NNNNN.vtu per frame")
 
 
+@dataclass(frozen=True)
+class Render:
+    """The camera of ``sphsolid render``: by default it frames the container from the
+    front right, 30 degrees round and 25 up; ``eye`` places it instead."""
+
+    azimuth: float = param(30.0, unit="deg", doc="camera bearing from the -y side, towards "
+                                                  "+x", lo=-360.0, hi=360.0)
+    elevation: float = param(25.0, unit="deg", doc="camera height above the horizon",
+                             lo=-89.0, hi=89.0)
+    angle: float = param(40.0, unit="deg", doc="horizontal field of view", lo=1.0,
+                         hi=170.0)
+    eye: Optional[Vec3] = param(None, unit="m", doc="camera position (unset: far enough "
+                                                    "back to frame the container)")
+    look_at: Optional[Vec3] = param(None, unit="m", doc="point the camera looks at "
+                                                        "(unset: the framed box's centre)")
+
+
 # --------------------------------------------------------------------------- materials
 @dataclass(frozen=True)
 class Material:
@@ -298,6 +315,7 @@ class Physics:
 class Scene:
     simulation: Simulation = section(Simulation)
     output: Output = section(Output)
+    render: Render = section(Render)
     container: Container = section(Container)
     materials: Tuple[Material, ...] = param(default_factory=tuple, doc="[[materials]]")
     bodies: Tuple[Body, ...] = param(default_factory=tuple, doc="[[bodies]]")

@@ -118,7 +118,12 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
     hi = np.asarray(con.upper, float)
     view_lo, view_hi = view_box(run)
     size = float(np.max(view_hi - view_lo))
-    eye, at = camera(view_lo, view_hi, width, height)
+    cam = run.scene.render
+    eye, at = camera(view_lo, view_hi, width, height, cam.azimuth, cam.elevation, cam.angle)
+    if cam.look_at is not None:
+        at = np.asarray(cam.look_at, float)
+    if cam.eye is not None:
+        eye = np.asarray(cam.eye, float)
     t = 0.5 * run.d  # glass thickness (see the module docstring)
     floor_z = lo[2] - (t if con.type == "box" else 0.0)
     tile = _nice(size / 8)
@@ -128,7 +133,7 @@ def pov_scene(run, k: int, record: dict, width: int, height: int) -> str:
         "#version 3.7;",
         "global_settings { assumed_gamma 1.0 max_trace_level 10 adc_bailout 0.02 }",
         f"camera {{ perspective location {_pov(eye)} look_at {_pov(at)} sky <0, 1, 0>",
-        f"         right x * {width / height:.6g} up y angle 40 }}",
+        f"         right x * {width / height:.6g} up y angle {cam.angle:g} }}",
         f"light_source {{ {_pov(key)} color rgb <1.0, 0.97, 0.92> }}",
         f"light_source {{ {_pov(eye)} color rgb 0.35 shadowless }}",
         "sky_sphere { pigment { gradient y color_map { [0.0 color rgb <0.93, 0.95, 0.98>]",
@@ -198,6 +203,11 @@ def _render_record(run, k: int, width: int, height: int, antialias: float):
     colours = material_colours(run.scene)
     if colours:  # a colour set in the scene is part of what the picture is made from
         record["colors"] = colours
+    from ..scene import scene_to_dict
+
+    camera_keys = scene_to_dict(run.scene).get("render", {})
+    if camera_keys != scene_to_dict(type(run.scene)()).get("render", {}):
+        record["camera"] = camera_keys  # so is a camera the scene sets
     return record
 
 

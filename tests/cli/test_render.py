@@ -185,3 +185,42 @@ def test_video_without_ffmpeg_exits_with_the_tool_code(tmp_path, capsys, monkeyp
     err = capsys.readouterr().err
     assert rc == ExitCode.TOOL
     assert len(err.strip().splitlines()) == 1 and "ffmpeg" in err
+
+
+def test_a_scene_s_render_table_places_the_camera(tmp_path, capsys):
+    """``[render]``: ``azimuth``/``elevation``/``angle`` move the default camera, ``eye`` and
+    ``look_at`` place it; a camera the scene sets is part of a picture's record."""
+    import tomllib
+
+    import tomli_w
+
+    from sphsolid.surface.meshing import RunOutput, frame_record
+    from sphsolid.surface.povray import _pov, _render_record, pov_scene
+
+    out = make_run(tmp_path)
+    assert main(["mesh", str(out), "--frames", "0", "--jobs", "1", "--quiet"]) == ExitCode.OK
+    plain = RunOutput(out)
+    assert "camera" not in _render_record(plain, 0, 64, 48, 0.0)
+    assert "up y angle 40 }" in pov_scene(plain, 0, frame_record(plain, 0), 64, 48)
+    data = tomllib.loads((out / "scene.toml").read_text(encoding="utf-8"))
+    data["render"] = {"eye": [0.5, -0.5, 0.4], "look_at": [0.0, 0.0, 0.05], "angle": 60.0}
+    (out / "scene.toml").write_text(tomli_w.dumps(data), encoding="utf-8")
+    run = RunOutput(out)
+    text = pov_scene(run, 0, frame_record(run, 0), 64, 48)
+    assert f"location {_pov((0.5, -0.5, 0.4))} look_at {_pov((0.0, 0.0, 0.05))}" in text
+    assert "up y angle 60 }" in text
+    assert _render_record(run, 0, 64, 48, 0.0)["camera"]["eye"] == [0.5, -0.5, 0.4]
+
+
+def test_a_camera_looking_straight_down_is_refused(tmp_path, capsys):
+    import tomllib
+
+    import tomli_w
+
+    out = make_run(tmp_path)
+    data = tomllib.loads((out / "scene.toml").read_text(encoding="utf-8"))
+    data["render"] = {"eye": [0.0, 0.0, 1.0], "look_at": [0.0, 0.0, 0.0]}
+    path = tmp_path / "down.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    assert main(["validate", str(path)]) == ExitCode.SCENE
+    assert "render.look_at" in capsys.readouterr().err
