@@ -279,27 +279,36 @@ def assemble(scene, file="") -> Assembly:
                  phase=np.full(len(walls), -1), x=walls, volume=vb, mass=np.ones(len(walls)),
                  rest_density=np.zeros(len(walls)), id=np.full(len(walls), -1))
     state.n_boundary = len(walls)
-    infos = []
+    infos = [None] * len(scene.bodies)  # in the scene's order
     fluid_tops = []
     up = -np.asarray(sim.gravity, float)
     up = up / np.linalg.norm(up) if np.linalg.norm(up) > 0 else np.array([0.0, 0.0, 1.0])
     floor_level = float(min(np.dot(corner, up) for corner in
                             np.array(np.meshgrid(*zip(lo, hi))).T.reshape(-1, 3)))
     present = {}  # the materials that have particles, for the viscous limit
-    for b, (body, p) in enumerate(zip(scene.bodies, positions)):
+    # ids in the scene's body order; storage holds the solids first, then the fluids, so
+    # that the storage tail is always fluid: a fluid particle that leaves an open domain
+    # is compacted away without moving any solid slot (physics/integrator.py)
+    first_id = np.cumsum([0] + [len(p) for p in positions])
+    solid_first = sorted(range(len(scene.bodies)),
+                         key=lambda b: materials[scene.bodies[b].material][1].kind == "fluid")
+    for b in solid_first:
+        body, p = scene.bodies[b], positions[b]
         p = _cell_ordered(p, lo - (c.layers + 1) * d, H)
         mi, mat = materials[body.material]
         m = mat.density / delta0
         k = Kind.FLUID if mat.kind == "fluid" else Kind.SOLID
         present[mat.name] = mat
+        ids = np.arange(first_id[b], first_id[b] + len(p), dtype=np.int32)
         state.append(kind=np.full(len(p), k, np.int8), body=np.full(len(p), b),
-                     id=state.next_ids(len(p)), phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
+                     id=ids, phase=np.full(len(p), mi), x=p, v=np.tile(body.velocity, (len(p), 1)),
                      mass=np.full(len(p), m), rest_density=np.full(len(p), mat.density),
                      density=np.full(len(p), mat.density), volume=np.full(len(p), 1.0 / delta0),
                      viscosity=np.full(len(p), mat.density * mat.kinematic_viscosity))
-        infos.append(BodyInfo(body.name, mat.name, mat.kind, len(p), m, mat.density))
+        infos[b] = BodyInfo(body.name, mat.name, mat.kind, len(p), m, mat.density)
         if mat.kind == "fluid":
             fluid_tops.append(float(np.max(p @ up)) + 0.5 * d)
+    state.next_id = int(first_id[-1])
     try:
         cs, src, vexp = _speed_of_sound(scene, fluid_tops, floor_level, up)
     except SceneError as exc:

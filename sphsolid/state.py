@@ -20,9 +20,13 @@ Attributes per particle, SI units:
 ==============  =========  ====================================================
 
 Walls (kind boundary) are stored first, ``[0, n_boundary)``, and never move; the moving
-particles follow, so particles added later (emitters) are appended at the end. The
+particles follow, the solids before the fluids (``assemble``), so particles added later
+(emitters, fluid) are appended at the end and the storage tail is always fluid. The
 simulation renumbers the fluid particles in cell order at every frame start
-(:meth:`ParticleState.permute`), so a storage index is not an identity: ``id`` is. Storage
+(:meth:`ParticleState.permute`) and removes the fluid that leaves an open domain
+(:meth:`ParticleState.remove_fluid`), so a storage index is not an identity: ``id`` is.
+Ids are unique and never reused; a removed particle's id is gone. Solid slots never move
+(their rest configuration and held particles are storage indices). Storage
 has a capacity that grows geometrically; the public attributes are views of the first
 ``n`` entries, so compiled passes see the same array types and never recompile.
 """
@@ -67,6 +71,7 @@ class ParticleState:
         self._buf = {k: np.zeros((cap,) + shape, dtype=dt) for k, (dt, shape) in FIELDS.items()}
         self.n = 0
         self.n_boundary = 0
+        self.next_id = 0  # the id the next new moving particle gets (ids are never reused)
         self._set_views(n)
 
     # -- storage -----------------------------------------------------------------------
@@ -114,16 +119,41 @@ class ParticleState:
             a = getattr(self, k)
             a[slots] = a[source]
 
+    def remove_fluid(self, slots: np.ndarray) -> None:
+        """Remove the fluid particles at storage ``slots`` (distinct), keeping the order of
+        the other fluid particles and every solid and wall in its slot: the fluid slots
+        from the first removed one on are compacted (a stable shift down) and ``n``
+        shrinks. Needs the last ``len(slots)`` slots of storage to be fluid, which the
+        solids-first order of ``assemble`` guarantees."""
+        slots = np.unique(np.asarray(slots, dtype=np.int64))
+        r = len(slots)
+        if r == 0:
+            return
+        if slots[0] < self.n_boundary or np.any(self.kind[slots] != 0):
+            raise ValueError("only fluid particles can be removed")
+        if np.any(self.kind[self.n - r:] != 0):
+            raise ValueError("a solid or wall lies in the storage tail; fluid cannot be "
+                             "removed without moving it")
+        first = int(slots[0])
+        fluid = first + np.flatnonzero(self.kind[first:] == 0)  # includes every slot
+        keep = fluid[~np.isin(fluid, slots, assume_unique=True)]
+        dest = fluid[:len(keep)]
+        for k in FIELDS:
+            a = getattr(self, k)
+            a[dest] = a[keep]  # the right side is a copy: an overlapping shift is safe
+        self._set_views(self.n - r)
+
     def id_order(self) -> np.ndarray:
-        """Storage positions, among the moving particles, of ids 0, 1, 2, ...: ``a[moving]
-        [id_order()]`` lists a field by id, and ``n_boundary + id_order()[k]`` is the slot
-        of the particle with id k."""
+        """Storage positions, among the moving particles, in increasing id: ``a[moving]
+        [id_order()]`` lists a field by id. Ids are unique but not contiguous once
+        particles have left (outflow): the k-th entry is the k-th smallest id present."""
         return np.argsort(self.id[self.moving], kind="stable")
 
     def next_ids(self, m: int) -> np.ndarray:
-        """Ids for ``m`` new moving particles (none is ever removed, so the moving ids are
-        always 0 .. n_moving - 1)."""
-        first = self.n - self.n_boundary
+        """Ids for ``m`` new moving particles: the next ``m`` never given (a removed
+        particle's id is not reused)."""
+        first = self.next_id
+        self.next_id += m
         return np.arange(first, first + m, dtype=np.int32)
 
     @property
