@@ -5,7 +5,8 @@ rebuilt from the scene (``assemble`` is deterministic), so that "run to frame N+
 equals "run to frame N, stop, resume, run to N+M" bit for bit:
 
 * every ParticleState field, its first ``n`` entries (walls included), and ``n``,
-  ``n_boundary``: emitted particles and the volumes the density pass updates are there;
+  ``n_boundary``, ``next_id``: emitted particles, the fluid removed as outflow and the
+  volumes the density pass updates are there;
 * the clock: ``t``, ``steps``, the last ``dt`` and its limit, the frame index and time;
 * the time-step statistics (min, max, sum, limited_by), the seconds per pass and those of
   the frame starts' renumbering;
@@ -95,6 +96,8 @@ def write(path, sim, frame: int, frames: list, pvd_times: list, fp: str,
         "frame": frame, "t_hex": float(sim.t).hex(), "steps": sim.steps,
         "dt_hex": float(sim.dt).hex(), "dt_limit": sim.dt_limit,
         "v_max_hex": float(sim.v_max).hex(), "clamp_count": sim.clamp_count,
+        "open_clamp_count": sim.open_clamp_count, "outflow_count": sim.outflow_count,
+        "next_id": s.next_id,
         "dt_min_hex": float(st["min"]).hex(), "dt_max_hex": float(st["max"]).hex(),
         "dt_sum_hex": float(st["sum"]).hex(), "limits": st["limits"],
         "timers": sim.timers, "first_call_timers": sim.first_call_timers,
@@ -217,7 +220,7 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
                               f"ended at an end_time that is not a whole number of frames)")
     s = sim.state
     n, nb = (int(v) for v in ck["counts"])
-    if nb != s.n_boundary or n < s.n or n > s.capacity:
+    if nb != s.n_boundary or n < nb or n > s.capacity:  # fewer than at t = 0: outflow
         raise CheckpointError(f"{path}: the checkpoint holds {n} particles ({nb} walls), "
                               f"which this scene cannot have")
     s.resize(n)
@@ -241,6 +244,9 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
     sim.dt_limit = meta["dt_limit"]
     sim.v_max = float.fromhex(meta["v_max_hex"])
     sim.clamp_count = int(meta["clamp_count"])
+    sim.open_clamp_count = int(meta.get("open_clamp_count", 0))
+    sim.outflow_count = int(meta.get("outflow_count", 0))
+    s.next_id = int(meta.get("next_id", n - nb))  # before outflow, the ids were 0 .. n - nb - 1
     sim.dt_stats = {"min": float.fromhex(meta["dt_min_hex"]),
                     "max": float.fromhex(meta["dt_max_hex"]),
                     "sum": float.fromhex(meta["dt_sum_hex"]),

@@ -11,6 +11,11 @@ statistics, seconds per pass and per-frame health:
 * ``nan_count``: particles with a non-finite position or velocity (a run stops at the
   first one, so a written frame always has 0);
 * ``clamped``: particles the wall safety net put back since the previous frame;
+  ``clamped_open``: those of them put back at a face that is not a wall (solid particles
+  at the sides or top of a ``floor`` container, any face of a ``none`` one);
+* ``outflow``: fluid particles that left through a face that is not a wall (the sides
+  and top of a ``floor`` container, any face of a ``none`` one) since the previous frame,
+  removed from the simulation (the record's ``outflow`` is their total);
 * ``out_of_container``: particles outside the container box (0 by construction).
 """
 from __future__ import annotations
@@ -154,6 +159,8 @@ class Simulation:
             else:
                 self._called.add(p.name)
                 self.first_call_timers[p.name] += time.perf_counter() - t0
+        if ctx.leaving is not None and len(ctx.leaving):
+            self.remove_outflow(ctx.leaving)
         if ctx.dt_limit == "frame":
             ctx.t = ctx.t_next_frame  # land exactly on the frame time
         else:
@@ -201,6 +208,17 @@ class Simulation:
             return  # already in cell order
         s.permute(slots, slots[perm])
 
+    def remove_outflow(self, slots) -> None:
+        """Remove the fluid particles at storage ``slots``, which left the domain through
+        a face that is not a wall, and count them as outflow. Solid and wall slots stay
+        (``ParticleState.remove_fluid``); the neighbour lists are rebuilt from scratch at
+        the next step (a function of the positions alone, so a resumed run and any thread
+        count rebuild the same ones), and every pass's per-particle arrays follow ``n``."""
+        self.state.remove_fluid(slots)
+        self.outflow_count += len(slots)
+        self.ctx.leaving = None
+        self.cells.invalidate()
+
     # -- health -------------------------------------------------------------------------
     def frame_health(self) -> dict:
         s = self.state
@@ -220,9 +238,13 @@ class Simulation:
             "density_error_max": float(err.max()) if len(err) else 0.0,
             "nan_count": int(bad.sum()),
             "clamped": self.clamp_count,
+            "clamped_open": self.open_clamp_count,
+            "outflow": self.outflow_count,
             "out_of_container": int(outside.sum()),
         }
         self.clamp_count = 0
+        self.open_clamp_count = 0
+        self.outflow_count = 0
         return rec
 
 
@@ -315,6 +337,8 @@ class Run:
             "threads": numba.get_num_threads(),
             "particles": {"moving": n_moving, "walls": sim.state.n_boundary,
                           "bodies": {b.name: b.count for b in sim.asm.bodies}},
+            # fluid particles removed after leaving through a face that is not a wall
+            "outflow": sum(f.get("outflow", 0) for f in self.frames),
             "passes": sim.pass_names,
             "seconds_per_pass": {k: round(v, 6) for k, v in sim.timers.items()},
             # each pass's first call in each process: Numba compiling its kernels or

@@ -59,6 +59,10 @@ class StepContext:
     v_max: float = 0.0           # the largest speed it saw [m/s]
     # set by the integrator
     clamp_count: int = 0         # wall clamps since the last frame
+    open_clamp_count: int = 0    # of those, at a face that is not a wall (solid particles)
+    leaving: Optional[np.ndarray] = None  # slots of the fluid that left this step (open face)
+    # kept by the simulation, which removes the particles that left
+    outflow_count: int = 0       # particles removed as outflow since the last frame
 
 
 #: The names of the context's fields (what an effect may declare it reads or writes).

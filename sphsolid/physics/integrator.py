@@ -3,7 +3,11 @@
 per-particle health check.
 
 Health codes written per particle: 0 fine, 1 non-finite position or velocity, 2 beyond
-the outermost wall sheet (tunnelled out of the container).
+the outermost wall sheet (tunnelled out of the container), 3 a fluid particle that crossed
+a face of the container that is not a wall (the sides and top of a ``floor`` container,
+every face of a ``none`` one): it has left the domain, and the simulation removes it at
+the end of the step and counts it as outflow (``Simulation.remove_outflow``). A solid
+particle there is clamped instead (removing part of a solid would break it).
 
 The step's time step comes first (:class:`TimeStep`): the smallest of every earlier
 pass's limits, the rule's cap and the time left to the next frame.
@@ -19,10 +23,14 @@ from .effect import Effect, Pass, Unstable
 
 
 @njit(cache=True, parallel=True)
-def integrate(dt, nb, x, v, force, mass, box_lo, box_hi, walled, escape, health, clamped):
+def integrate(dt, nb, x, v, force, mass, kind, box_lo, box_hi, walled, escape, health,
+              clamped):
     """``walled[a, s]`` (s = 0 lower, 1 upper) says whether axis a's face is a wall
-    (particles beyond are clamped) or only the domain bound (also clamped, never counted
-    as escape). ``escape`` is the wall thickness beyond which a particle has left."""
+    (particles beyond are clamped) or only the domain bound: a fluid particle beyond it
+    has left (code 3, not clamped), a solid one is clamped (never counted as escape).
+    ``escape`` is the wall thickness beyond which a particle has left through a wall.
+    ``clamped``: 0 not clamped, 1 clamped at walls only, 2 clamped at a face that is not
+    a wall (a solid particle)."""
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q
@@ -34,6 +42,11 @@ def integrate(dt, nb, x, v, force, mass, box_lo, box_hi, walled, escape, health,
             x[i, a] += dt * v[i, a]
             if not (math.isfinite(x[i, a]) and math.isfinite(v[i, a])):
                 code = 1
+        if code == 0 and kind[i] == 0:  # fluid: out through a face that is not a wall
+            for a in range(3):
+                if ((x[i, a] < box_lo[a] and not walled[a, 0])
+                        or (x[i, a] > box_hi[a] and not walled[a, 1])):
+                    code = 3
         if code == 0:
             for a in range(3):
                 if x[i, a] < box_lo[a]:
@@ -42,14 +55,14 @@ def integrate(dt, nb, x, v, force, mass, box_lo, box_hi, walled, escape, health,
                     x[i, a] = box_lo[a]
                     if v[i, a] < 0.0:
                         v[i, a] = 0.0
-                    hit = 1
+                    hit = max(hit, 1 if walled[a, 0] else 2)
                 elif x[i, a] > box_hi[a]:
                     if walled[a, 1] and x[i, a] > box_hi[a] + escape:
                         code = 2
                     x[i, a] = box_hi[a]
                     if v[i, a] > 0.0:
                         v[i, a] = 0.0
-                    hit = 1
+                    hit = max(hit, 1 if walled[a, 1] else 2)
         health[q] = code
         clamped[q] = hit
 
@@ -110,7 +123,9 @@ class TimeStep(Pass):
 
 
 class Integrate(Pass):
-    """Symplectic Euler with the wall safety net; stops the run on a broken particle."""
+    """Symplectic Euler with the wall safety net; stops the run on a broken particle and
+    hands the fluid particles that left through an open face on in ``ctx.leaving``
+    (storage slots), which the simulation removes at the end of the step."""
 
     name = "integrate"
 
@@ -120,7 +135,9 @@ class Integrate(Pass):
         self.walled = walled
         self.escape = float(escape)
         self.health = np.zeros(0, dtype=np.int8)
-        self.clamped = np.zeros(0, dtype=np.int8)  # per moving particle, this step
+        # per moving particle, this step: 1 at a wall, 2 at a face that is not a wall
+        self.clamped = np.zeros(0, dtype=np.int8)
+        self.none = np.zeros(0, dtype=np.int64)
 
     def run(self, ctx):
         s = ctx.state
@@ -128,16 +145,22 @@ class Integrate(Pass):
         if self.health.shape[0] != m:
             self.health = np.zeros(m, dtype=np.int8)
             self.clamped = np.zeros(m, dtype=np.int8)
-        integrate(ctx.dt, s.n_boundary, s.x, s.v, s.force, s.mass, self.box_lo, self.box_hi,
-                  self.walled, self.escape, self.health, self.clamped)
+        integrate(ctx.dt, s.n_boundary, s.x, s.v, s.force, s.mass, s.kind, self.box_lo,
+                  self.box_hi, self.walled, self.escape, self.health, self.clamped)
+        ctx.leaving = self.none
         if self.health.any():
             bad = np.nonzero(self.health)[0]
             codes = self.health[bad]
             if np.any(codes == 1):
                 ids = bad[codes == 1]
                 raise Unstable("position or velocity is not finite", "velocity", ids)
-            raise Unstable("particles went through a wall and left the container", "position", bad)
-        ctx.clamp_count += int(self.clamped.sum())
+            if np.any(codes == 2):
+                raise Unstable("particles went through a wall and left the container",
+                               "position", bad[codes == 2])
+            ctx.leaving = s.n_boundary + bad  # all code 3: out through an open face
+        hits = np.bincount(self.clamped, minlength=3)
+        ctx.clamp_count += int(hits[1] + hits[2])
+        ctx.open_clamp_count += int(hits[2])
 
 
 EFFECT = Effect(
@@ -145,7 +168,8 @@ EFFECT = Effect(
     build=lambda scene, asm, earlier: [
         TimeStep(earlier),
         Integrate(asm.box_lo, asm.box_hi, asm.walled, scene.container.layers * asm.d)],
-    reads=("v", "force", "mass"), writes=("x", "v"),
+    reads=("v", "force", "mass", "kind"), writes=("x", "v"),
     context_reads=("t", "t_next_frame"), context_writes=("dt", "dt_limit", "v_max",
-                                                         "clamp_count"),
+                                                         "clamp_count", "open_clamp_count",
+                                                         "leaving"),
     doc="the time step and symplectic Euler (always on)")
