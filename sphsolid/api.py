@@ -29,8 +29,10 @@ from .io import layout
 
 @dataclass(frozen=True)
 class Frame:
-    """The moving particles of one frame, in id order (row k is particle k in every
-    frame; emitted particles are appended as they appear)."""
+    """The moving particles of one frame, sorted by id. Ids are unique and stable: the
+    same id is the same particle in every frame. Emitted particles appear with new ids;
+    a fluid particle that left an open domain (outflow) is gone from the later frames, so
+    match particles across frames by ``id``, not by row."""
 
     index: int               # frame number: 0 is the start
     time: float              # simulated time [s]
@@ -99,7 +101,7 @@ def run(path, out=None, *, set=(), on_frame: Optional[Callable[[Frame], None]] =
 def read_frames(out) -> Iterator[Frame]:
     """The frames of the run in ``out``, in order, as numpy arrays (float64 positions and
     fields, as written: float32 precision)."""
-    import meshio
+    from .io.frames import read_vtu
 
     out = Path(out)
     pvd = out / layout.PVD
@@ -108,10 +110,9 @@ def read_frames(out) -> Iterator[Frame]:
     for ds in ET.parse(pvd).getroot().iter("DataSet"):
         f = out / ds.get("file")
         k = int(layout.FRAME_RE.match(f.name).group(1))
-        m = meshio.read(f)
-        pd = m.point_data
+        points, pd = read_vtu(f)
         yield Frame(index=k, time=float(ds.get("timestep")),
-                    x=np.asarray(m.points, dtype=np.float64),
+                    x=np.asarray(points, dtype=np.float64).reshape(-1, 3),
                     v=np.asarray(pd["velocity"], dtype=np.float64),
                     density=np.asarray(pd["density"], dtype=np.float64),
                     pressure=np.asarray(pd["pressure"], dtype=np.float64),

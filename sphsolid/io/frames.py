@@ -3,8 +3,11 @@ float32) and ``OUT/particles.pvd`` listing every frame with its simulated time [
 
 Point data per moving particle: ``velocity`` [m/s], ``density`` [kg/m^3], ``pressure`` [Pa],
 ``kind`` (0 fluid, 1 solid), ``body`` (index into the scene's bodies), ``id`` (stable
-particle id). Rows are in id order, so row k of every frame is the same particle, whatever
-order the simulation stores them in. The walls are written once to ``OUT/walls.vtu``.
+particle id). Rows are sorted by id, whatever order the simulation stores the particles
+in. Ids are unique and never reused; a fluid particle that left an open domain (outflow)
+is absent from the later frames, so match particles across frames by ``id``, not by row.
+A frame whose particles have all left has no points; meshio cannot read such a file back
+(ParaView can), :func:`read_vtu` can. The walls are written once to ``OUT/walls.vtu``.
 """
 from __future__ import annotations
 
@@ -22,6 +25,38 @@ def _write_vtu(path, points, point_data) -> None:
     cells = [("vertex", np.arange(len(points), dtype=np.int64).reshape(-1, 1))]
     mesh = meshio.Mesh(np.asarray(points, dtype=np.float32), cells, point_data=point_data)
     atomic_write(path, lambda tmp: meshio.write(tmp, mesh, file_format="vtu"))
+
+
+_VTK_TYPES = {"Int8": np.int8, "UInt8": np.uint8, "Int32": np.int32, "Int64": np.int64,
+              "Float32": np.float32, "Float64": np.float64}
+
+
+def read_vtu(path):
+    """``(points, point_data)`` of a frame file, also of one with no points (every
+    particle left: meshio's reader fails on those), whose arrays are then empty with the
+    file's types and components."""
+    import xml.etree.ElementTree as ET
+
+    import meshio
+
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if b'NumberOfPoints="0"' not in head:
+        m = meshio.vtu.read(path)
+        return m.points, m.point_data
+    root = ET.parse(path).getroot()
+    piece = root.find("UnstructuredGrid/Piece")
+    if piece is None or piece.get("NumberOfPoints") != "0":
+        raise ValueError("not a VTU frame")
+
+    def empty(da):
+        comps = int(da.get("NumberOfComponents", "1"))
+        shape = (0, comps) if comps > 1 else (0,)
+        return np.zeros(shape, dtype=_VTK_TYPES[da.get("type")])
+
+    points = np.zeros((0, 3), dtype=np.float32)
+    data = {da.get("Name"): empty(da) for da in piece.findall("PointData/DataArray")}
+    return points, data
 
 
 def frame_fields(state) -> dict:
@@ -58,7 +93,7 @@ class FrameWriter:
         path = self.frame_path(k)
         fields = frame_fields(state)
         fields.update(extra or {})
-        order = state.id_order()  # row k of every frame is particle id k
+        order = state.id_order()  # rows sorted by id
         _write_vtu(path, state.x[state.moving][order],
                    {name: a[order] for name, a in fields.items()})
         self.times.append((k, t))

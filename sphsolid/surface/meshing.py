@@ -156,13 +156,12 @@ class RunOutput:
         VTU, a field missing) is an :class:`InputError` naming it. ``meshio.read`` ends
         the process on some such files (``sys.exit(1)``, which takes a pool worker down
         with it), so the VTU reader is called directly."""
-        import meshio
+        from ..io.frames import read_vtu
 
         path = self.frames[k]
         try:
-            m = meshio.vtu.read(path)
-            pd = m.point_data
-            frame = {"x": np.asarray(m.points, dtype=np.float64),
+            points, pd = read_vtu(path)
+            frame = {"x": np.asarray(points, dtype=np.float64).reshape(-1, 3),
                      "kind": np.asarray(pd["kind"]).astype(np.int64),
                      "body": np.asarray(pd["body"]).astype(np.int64),
                      "density": np.asarray(pd["density"], dtype=np.float64),
