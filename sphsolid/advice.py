@@ -11,9 +11,14 @@ names the measured failure and the key that fixes it:
   (``multiphase = "same_sound_speed"``): at 1:100 the solid's density read 18% over rest
   at 0.04 s; ``"same_stiffness"`` keeps it at 0.7%;
 * a nozzle whose jet, thrown ballistically, reaches a side or the top of a ``floor`` or
-  ``none`` container: those faces are not walls, so the wall clamp holds the water there
-  and it piles up against a face that is not drawn (a 1 m/s jet aimed up in a floor
-  container: tens of thousands of clamp events per frame, 5.9 m/s).
+  ``none`` container: those faces are not walls, so the water leaves the domain there and
+  is removed as outflow (before outflow was removed, the wall clamp held it there and it
+  piled up against a face that is not drawn: a 1 m/s jet aimed up in a floor container
+  made tens of thousands of clamp events per frame and 5.9 m/s).
+
+At the end of a run, :func:`run_end_notes` says how many fluid particles left through
+the open faces (a fact, not a warning) and, through :func:`clamp_note`, whether the wall
+clamp held many solid particles against a face that is not a wall.
 """
 from __future__ import annotations
 
@@ -60,39 +65,71 @@ def open_domain_notes(scene, samples: int = 400) -> list[str]:
             f"emitters[{i}] {e.name!r}: its jet reaches the container's {face[0]} "
             f"{face[1]} face ({face[1]} = {bound:g} m) {t[k]:.3g} s after leaving the "
             f"nozzle; in a {con.type!r} container that face is not a wall, so the water "
-            f"piles up against it; aim or slow the jet to land inside, enlarge "
-            f"container.{face[0]}, or use container.type = \"box\"")
+            f"leaves the domain there and is removed (run.json outflow); aim or slow the "
+            f"jet to land inside, enlarge container.{face[0]}, or use "
+            f"container.type = \"box\" to keep it")
     return notes
 
 
-#: share of a frame's particle-steps the wall clamp may catch before a run's end says so
+#: share of a frame's particle-steps the clamp at open faces may catch before a run's end
+#: says so
 CLAMP_SHARE = 1e-3
+
+
+def outflow_line(frames: list, container: str) -> str | None:
+    """How many fluid particles left a ``floor`` or ``none`` container through a face that
+    is not a wall and were removed (``frames``: run.json's frame records), or None."""
+    total = sum(rec.get("outflow", 0) for rec in frames)
+    if container == "box" or total == 0:
+        return None
+    first = next(rec for rec in frames if rec.get("outflow", 0))
+    faces = "its sides and top" if container == "floor" else "its faces"
+    return (f"outflow: {total} fluid particle{'s' if total != 1 else ''} left the "
+            f"{container!r} container through {faces}, which are not walls, and "
+            f"{'were' if total != 1 else 'was'} removed (the first by t = "
+            f"{first['time']:.4g} s; run.json outflow, frames[].outflow)")
 
 
 def clamp_note(frames: list, n_moving: int, container: str) -> str | None:
     """A note for the end of a run in a ``floor`` or ``none`` container where, in some
-    frame, the wall clamp caught more than :data:`CLAMP_SHARE` of the particle-steps
-    (``frames``: run.json's frame records). The sides and top of such a container are no
-    walls, so a caught particle is water held against a face that is not drawn: it piles
-    up there instead of leaving. (In a closed box the clamp is the safety net behind the
-    wall particles, which catches a fast impact's first layer as a matter of course.)"""
+    frame, the clamp at a face that is not a wall caught more than :data:`CLAMP_SHARE` of
+    the particle-steps (run.json frames[].clamped_open). Fluid that crosses such a face
+    leaves the run (outflow); a solid particle there is clamped instead, so that the solid
+    stays whole, and a caught solid is held against a face that is not drawn. (The clamp
+    at a wall, the floor included, is the safety net behind the wall particles, which
+    catches a fast impact's first layer as a matter of course.)"""
     if container == "box":
         return None
     worst, at, total = 0.0, None, 0
     for prev, rec in zip(frames, frames[1:]):
         steps = rec["step"] - prev["step"]
-        total += rec["clamped"]
+        caught = rec.get("clamped_open", 0)
+        total += caught
         if steps > 0 and n_moving > 0:
-            share = rec["clamped"] / (steps * n_moving)
+            share = caught / (steps * n_moving)
             if share > worst:
                 worst, at = share, rec
     if at is None or worst <= CLAMP_SHARE:
         return None
-    return (f"the wall clamp caught {total} particle-steps, up to {100 * worst:.2g}% of "
-            f"the particle-steps of a frame (frame at t = {at['time']:.4g} s; run.json "
-            f"frames[].clamped): in a {container!r} container the sides and top are not "
-            f"walls, so the water piles up against them instead of leaving; enlarge "
-            f"container.lower/upper or use container.type = \"box\"")
+    return (f"the wall clamp held solid particles at faces that are not walls for {total} "
+            f"particle-steps, up to {100 * worst:.2g}% of the particle-steps of a frame "
+            f"(frame at t = {at['time']:.4g} s; run.json frames[].clamped_open): in a "
+            f"{container!r} container the sides and top are not walls, so a solid is held "
+            f"against a face that is not drawn; enlarge container.lower/upper or use "
+            f"container.type = \"box\"")
+
+
+def run_end_notes(frames: list, n_moving: int, container: str) -> list[tuple[str, str]]:
+    """What the end of a run says about its open faces, as (kind, text) pairs: kind
+    ``"fact"`` for the outflow, ``"note"`` for the clamp."""
+    out = []
+    line = outflow_line(frames, container)
+    if line:
+        out.append(("fact", line))
+    note = clamp_note(frames, n_moving, container)
+    if note:
+        out.append(("note", note))
+    return out
 
 
 def density_ratio_notes(scene) -> list[str]:

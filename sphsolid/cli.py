@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .advice import clamp_note, scene_notes
+from .advice import run_end_notes, scene_notes
 from .errors import CommandError, ExitCode, Interrupted, OutputError, RunUnstable
 from .io import layout
 
@@ -231,9 +231,9 @@ def cmd_run(args) -> int:
         progress.close()
         raise OutputError(f"cannot write output: {exc}") from None
     progress.message(run.summary())
-    note = clamp_note(run.frames, sim.state.n - sim.state.n_boundary, scene.container.type)
-    if note:
-        progress.message(f"note: {note}")
+    for kind, text in run_end_notes(run.frames, sim.state.n - sim.state.n_boundary,
+                                    scene.container.type):
+        progress.message(f"note: {text}" if kind == "note" else text)
     return ExitCode.OK
 
 
