@@ -136,7 +136,8 @@ def assert_same_run(a: Path, b: Path):
     ra = json.loads((a / "run.json").read_text())
     rb = json.loads((b / "run.json").read_text())
     assert rb["status"] == "completed"
-    for key in ("steps", "simulated_time", "time_step", "frames", "particles", "passes"):
+    for key in ("steps", "simulated_time", "time_step", "frames", "particles", "passes",
+                "outflow"):
         assert ra[key] == rb[key], key
     assert (a / "particles.pvd").read_text() == (b / "particles.pvd").read_text()
     # no temporary file of an interrupted write is left behind
@@ -146,11 +147,15 @@ def assert_same_run(a: Path, b: Path):
 
 
 def test_reference_run_emits_and_deforms(reference):
-    """The scene exercises what a checkpoint must carry: the particle count grows and the
-    jelly is hit by the jet."""
+    """The scene exercises what a checkpoint must carry: the particle count grows, water
+    runs off the jelly and out of the floor container's open sides from frame 9 on
+    (outflow: removed particles) and the jelly is hit by the jet."""
     first, last = frame(reference, 0), frame(reference, N_FRAMES - 1)
     body = last.point_data["body"]
-    assert len(first.points) == 144 and (body == 1).sum() > 150
+    rec = json.loads((reference / "run.json").read_text())
+    outflow = [f["outflow"] for f in rec["frames"]]
+    assert sum(outflow[:9]) == 0 and sum(outflow[9:15]) > 0 and rec["outflow"] > 0
+    assert len(first.points) == 144 and (body == 1).sum() + rec["outflow"] > 150
     assert (reference / "checkpoint.npz").is_file()
     jelly0 = first.points[first.point_data["body"] == 0]
     jelly1 = last.points[body == 0]
@@ -175,6 +180,23 @@ def test_shorter_end_time_then_resume_equals_one_run(scene_path, reference, tmp_
                       "--resume")
     assert rc == ExitCode.OK, err
     assert np.array_equal(frame(out, N_FRAMES - 1).points, before)
+
+
+def test_a_run_stopped_after_outflow_began_resumes_bit_for_bit(scene_path, reference,
+                                                                 tmp_path, capsys):
+    """Stopped at frame 15, after particles have left through the open sides: the
+    checkpoint holds fewer particles than some earlier frame, and the resumed run still
+    writes the frames of the run that was never stopped."""
+    out = tmp_path / "out"
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
+                      "--set", "simulation.end_time=0.3")
+    assert rc == ExitCode.OK, err
+    assert json.loads((out / "run.json").read_text())["outflow"] > 0
+    rc, err = run_cli(capsys, "run", scene_path, "--out", out, "--quiet", "--threads", "1",
+                      "--resume")
+    assert rc == ExitCode.OK, err
+    rec = assert_same_run(reference, out)
+    assert [r["frame"] for r in rec["resumed"]] == [15]
 
 
 def test_ctrl_c_between_frames_then_resume(scene_path, reference, tmp_path, capsys,

@@ -32,6 +32,7 @@ REPO = Path(__file__).resolve().parents[2]
 SCENES = sorted((REPO / "scenes").glob("*.toml"))
 FIELDS = ("velocity", "density", "pressure", "kind", "body", "id")
 HEALTH = ("max_speed", "density_error_mean", "density_error_max", "nan_count", "clamped",
+          "clamped_open", "outflow",
           "out_of_container")
 
 
@@ -645,18 +646,22 @@ speed_of_sound = 30.0
 def test_a_run_whose_water_piles_against_open_faces_says_so_at_its_end(tmp_path, capsys,
                                                                          container):
     """A 2 m/s jet aimed at the x = 0.2 m face, 8 cm from it: in a floor container that
-    face is no wall, the wall clamp holds the water against it, and the run's last line
-    says so (validate's ballistic note says it before the run); in a closed box the wall
-    particles stop the jet and the run ends without a note."""
+    face is no wall, so the water leaves through it, is removed and counted as outflow,
+    and the run's end says how much left (validate's ballistic note says it before the
+    run); nothing is held against the face, so no clamp note. In a closed box the wall
+    particles stop the jet: no outflow, and the run ends without a line about it."""
     path = tmp_path / "jet.toml"
     path.write_text(SIDE_JET.format(container=container), encoding="utf-8")
     rc, out, err = run_cli(capsys, "run", path, "--out", tmp_path / "out", "--threads", "1")
     assert rc == ExitCode.OK, err
     notes = [ln for ln in err.splitlines() if ln.startswith("note: the wall clamp")]
+    left = [ln for ln in err.splitlines() if ln.startswith("outflow:")]
     rec = json.loads((tmp_path / "out" / "run.json").read_text())
-    caught = sum(f["clamped"] for f in rec["frames"])
+    assert notes == [], err
+    assert all(f["clamped_open"] == 0 for f in rec["frames"])  # no solid, nothing held
     if container == "floor":
-        assert len(notes) == 1 and "container.type = \"box\"" in notes[0], err
-        assert f"caught {caught} particle-steps" in notes[0]
+        assert rec["outflow"] == sum(f["outflow"] for f in rec["frames"]) > 100
+        assert len(left) == 1 and f"{rec['outflow']} fluid particles left" in left[0], err
+        assert "not walls" in left[0]
     else:
-        assert notes == [], err
+        assert rec["outflow"] == 0 and left == [], err

@@ -878,8 +878,8 @@ def _duck_stream_with(**tap):
     ({"direction": [1.0, 0.0, 0.0], "speed": 3.0}, "upper x face (x = 0.3 m)"),
 ])
 def test_a_jet_that_leaves_an_open_domain_is_pointed_out(write, capsys, tap, face):
-    """A floor container's sides and top are not walls: a jet that reaches them piles up
-    there, held by the wall clamp. validate says so, naming the emitter and the face."""
+    """A floor container's sides and top are not walls: a jet that reaches them leaves the
+    domain there (outflow). validate says so, naming the emitter and the face."""
     import tomli_w
 
     data = _duck_stream_with(**tap)

@@ -108,9 +108,11 @@ def test_fluid_is_renumbered_in_cell_order_and_solids_keep_their_slots(tmp_path)
     nb = s.n_boundary
     m = s.n - nb
     ids = s.id[nb:]
-    assert np.array_equal(np.sort(ids), np.arange(m))  # a permutation: nobody lost
+    # unique ids, none lost but the water that left through the open sides (outflow)
+    assert len(np.unique(ids)) == m and ids.max() < s.next_id == 108 + 21 * 15
     solid = s.kind[nb:] == Kind.SOLID
-    assert solid.sum() == 108 and m == 108 + 21 * 15  # the 6 x 6 x 3 block, and the water emitted
+    # the 6 x 6 x 3 block, and the water emitted
+    assert solid.sum() == 108 and m + sim.outflow_count == 108 + 21 * 15
     # solids (sampled first) keep slot = id; the water is not in emission order any more
     assert np.array_equal(ids[solid], np.flatnonzero(solid))
     fluid = ~solid
@@ -124,8 +126,7 @@ def test_fluid_is_renumbered_in_cell_order_and_solids_keep_their_slots(tmp_path)
     assert np.array_equal(s.x[nb:][solid], before["x"][nb:][solid])
     # the same particles, each with its own position, velocity and mass
     for k in ("x", "v", "mass"):
-        a = np.empty_like(before[k][nb:])
-        a[before["id"][nb:]] = before[k][nb:]
+        a = before[k][nb:][np.argsort(before["id"][nb:])]
         assert np.array_equal(a, by_id(sim, k))
 
 
@@ -140,8 +141,9 @@ def test_results_do_not_depend_on_the_storage_order(tmp_path):
     off = simulate(scene_file(tmp_path, False), frames)
     nb = on.state.n_boundary
     assert on.steps == off.steps and on.state.n == off.state.n
-    assert np.array_equal(off.state.id[nb:], np.arange(off.state.n - nb))
-    assert not np.array_equal(on.state.id[nb:], np.arange(on.state.n - nb))  # renumbered
+    assert np.array_equal(np.sort(on.state.id[nb:]), np.sort(off.state.id[nb:]))
+    assert np.all(np.diff(off.state.id[nb:]) > 0)  # in id order (outflow keeps the order)
+    assert not np.all(np.diff(on.state.id[nb:]) > 0)  # renumbered
     dx = np.abs(by_id(on, "x") - by_id(off, "x")).max()
     dv = np.abs(by_id(on, "v") - by_id(off, "v")).max()
     assert dx < 1e-9, dx
@@ -157,13 +159,14 @@ def test_frames_list_particles_by_id(tmp_path):
     sim = simulate(p, FRAMES, seen)  # the same run in process, positions by id per frame
     s = sim.state
     nb = s.n_boundary
-    assert not np.array_equal(s.id[nb:], np.arange(s.n - nb))  # stored out of id order
+    assert not np.all(np.diff(s.id[nb:]) > 0)  # stored out of id order
     last = meshio.read(out / "particles" / f"frame_{FRAMES:05d}.vtu")
     assert np.array_equal(last.point_data["velocity"], by_id(sim, "v").astype(np.float32))
-    # row k of every frame is particle id k, at the position the simulation gave it
+    # every frame's rows are sorted by id (a particle that left is gone from the later
+    # frames), each at the position the simulation gave it
     for k in range(FRAMES + 1):
         m = meshio.read(out / "particles" / f"frame_{k:05d}.vtu")
-        assert np.array_equal(m.point_data["id"], np.arange(len(m.points)))
+        assert np.all(np.diff(m.point_data["id"]) > 0)
         assert np.array_equal(m.points, seen[k].astype(np.float32))
 
 

@@ -121,6 +121,44 @@ alpha = 0.05
 JET_STEPS = 200
 
 
+# A water block thrown at 1 m/s through the open x = 0.2 m face of a floor container:
+# particles leave (outflow) from the first steps on, so storage is compacted and the
+# neighbour lists rebuilt in the middle of the steps. 5 x 6 x 5 = 150 particles.
+OUTFLOW = """
+[simulation]
+end_time = 1.0
+fps = 50
+particle_spacing = 0.02
+gravity = [0.0, 0.0, -9.81]
+
+[container]
+type = "floor"
+lower = [0.0, 0.0, 0.0]
+upper = [0.2, 0.2, 0.2]
+
+[[materials]]
+name = "water"
+density = 1000.0
+kinematic_viscosity = 1.0e-3
+
+[[bodies]]
+name = "block"
+material = "water"
+shape = "box"
+lower = [0.1, 0.04, 0.0]
+upper = [0.2, 0.16, 0.1]
+velocity = [1.0, 0.2, 0.0]
+
+[physics.pressure]
+speed_of_sound = 15.0
+
+[physics.viscosity]
+
+[physics.artificial_viscosity]
+"""
+OUTFLOW_STEPS = 150
+
+
 # The shipped droplet (the paper's surface tension, with its averaged normals, area
 # normalisation and Shepard-smoothed curvature) at R/d = 5: 515 particles, no walls.
 DROP_STEPS = 120
@@ -164,12 +202,14 @@ def run(path, threads: int, steps: int = STEPS):
         for _ in range(steps):
             sim.step()
         s = sim.state
+        m = min(len(x_start), s.n)  # fewer after outflow
         assert numba.get_num_threads() == threads
         return {"x": s.x.copy(), "v": s.v.copy(), "density": s.density.copy(),
                 "pressure": s.pressure.copy(), "force": s.force.copy(), "t": sim.t,
-                "steps": sim.steps, "moved": np.abs(s.x[:len(x_start)] - x_start).max(),
+                "steps": sim.steps, "moved": np.abs(s.x[:m] - x_start[:m]).max(),
                 "nb": s.n_boundary, "n": s.n,
-                "emitted": sum(e.emitted for e in asm.emitters)}
+                "emitted": sum(e.emitted for e in asm.emitters),
+                "outflow": sim.outflow_count}
     finally:
         numba.set_num_threads(previous)
 
@@ -196,7 +236,7 @@ def run_elsewhere(path, counts, tmp, steps=STEPS):
     subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=600)
     data = np.load(out)
     keys = ("x", "v", "density", "pressure", "force", "t", "steps", "moved", "nb", "n",
-            "emitted")
+            "emitted", "outflow")
     return {n: {k: (data[f"{k}_{n}"] if data[f"{k}_{n}"].ndim else data[f"{k}_{n}"].item())
                 for k in keys} for n in counts}
 
@@ -249,6 +289,22 @@ def test_emitter_and_elastic_body_thread_count_and_repeat(jet_path, tmp_path):
     assert jet[:, 2].min() < 0.09, jet[:, 2].min()
     for n, res in results.items():
         assert_identical(ref, res)
+    assert_identical(ref, again)
+
+
+def test_outflow_thread_count_and_repeat(tmp_path):
+    """Particles leaving through an open face are removed in the middle of the steps: 1
+    and 2 threads (and all cores), and 2 threads twice, give identical particles."""
+    path = tmp_path / "outflow.toml"
+    path.write_text(OUTFLOW, encoding="utf-8")
+    counts = thread_counts()
+    results = runs(path, counts, tmp_path / "a", OUTFLOW_STEPS)
+    again = runs(path, [2], tmp_path / "b", OUTFLOW_STEPS)[2]
+    ref = results[1]
+    assert ref["outflow"] > 20 and ref["n"] == ref["nb"] + 150 - ref["outflow"]
+    for n, res in results.items():
+        assert_identical(ref, res)
+        assert res["outflow"] == ref["outflow"]
     assert_identical(ref, again)
 
 
