@@ -160,7 +160,9 @@ SHAPE_KEYS = {"box": {"lower", "upper"}, "sphere": {"center", "radius"},
 class Container:
     type: str = param("box", doc="box: closed glass box of walls; floor: a floor only, "
                                  "the rest of the box bounds the domain; none: no walls "
-                                 "(zero-gravity drops), the box only bounds the domain",
+                                 "(zero-gravity drops), the box only bounds the domain. "
+                                 "Fluid that crosses a bound that is not a wall leaves "
+                                 "the run (run.json outflow); a solid is held there",
                       choices=("box", "floor", "none"))
     lower: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="inner lower corner")
     upper: Vec3 = param((1.0, 1.0, 1.0), unit="m", doc="inner upper corner")
