@@ -138,7 +138,27 @@ def test_integrator_is_symplectic_euler():
     lo, hi = np.full(3, -10.0), np.full(3, 10.0)
     walled = np.ones((3, 2), np.bool_)
     for _ in range(n):
-        integrate(dt, 0, x, v, f, m, lo, hi, walled, 1.0, health, clamped)
+        integrate(dt, 0, x, v, f, m, np.zeros(1, np.int8), lo, hi, walled, 1.0, health,
+                  clamped)
     assert x[0, 2] == pytest.approx(1.0 - g * dt * dt * n * (n + 1) / 2.0, abs=1e-12)
     assert v[0, 2] == pytest.approx(-g * dt * n, rel=1e-12)
     assert health[0] == 0 and clamped[0] == 0
+
+
+def test_integrator_lets_fluid_leave_through_an_open_face_and_clamps_a_solid():
+    """Past a face that is not a wall a fluid particle is marked as gone (health 3, not
+    clamped) and a solid one is clamped (2); past a wall face both are clamped (1)."""
+    lo, hi = np.zeros(3), np.ones(3)
+    walled = np.zeros((3, 2), np.bool_)
+    walled[2, 0] = True  # a floor container
+    x = np.array([[0.5, 0.5, 0.5]] * 4)
+    v = np.array([[2.0, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 0.0, -2.0], [0.0, 0.0, -2.0]])
+    kind = np.array([0, 1, 0, 1], np.int8)
+    f = np.zeros((4, 3))
+    health = np.zeros(4, np.int8)
+    clamped = np.zeros(4, np.int8)
+    integrate(0.5, 0, x, v, f, np.ones(4), kind, lo, hi, walled, 1.0, health, clamped)
+    assert health.tolist() == [3, 0, 0, 0]
+    assert clamped.tolist() == [0, 2, 1, 1]
+    assert x[0, 0] == 1.5 and x[1, 0] == 1.0 and v[1, 0] == 0.0  # gone; held at the face
+    assert x[2, 2] == 0.0 and x[3, 2] == 0.0
