@@ -286,13 +286,16 @@ def assemble(scene, file="") -> Assembly:
     floor_level = float(min(np.dot(corner, up) for corner in
                             np.array(np.meshgrid(*zip(lo, hi))).T.reshape(-1, 3)))
     present = {}  # the materials that have particles, for the viscous limit
-    # ids in the scene's body order; storage holds the solids first, then the fluids, so
-    # that the storage tail is always fluid: a fluid particle that leaves an open domain
-    # is compacted away without moving any solid slot (physics/integrator.py)
+    # ids in the scene's body order. In an open container (floor, none) storage holds the
+    # solids first, then the fluids, so that the storage tail is always fluid: a fluid
+    # particle that leaves through an open face is compacted away without moving any
+    # solid slot (ParticleState.remove_fluid). A box loses no particle and keeps the
+    # scene's order (and so its sums' round-off).
     first_id = np.cumsum([0] + [len(p) for p in positions])
-    solid_first = sorted(range(len(scene.bodies)),
-                         key=lambda b: materials[scene.bodies[b].material][1].kind == "fluid")
-    for b in solid_first:
+    order = list(range(len(scene.bodies)))
+    if c.type != "box":
+        order.sort(key=lambda b: materials[scene.bodies[b].material][1].kind == "fluid")
+    for b in order:
         body, p = scene.bodies[b], positions[b]
         p = _cell_ordered(p, lo - (c.layers + 1) * d, H)
         mi, mat = materials[body.material]

@@ -20,8 +20,9 @@ Attributes per particle, SI units:
 ==============  =========  ====================================================
 
 Walls (kind boundary) are stored first, ``[0, n_boundary)``, and never move; the moving
-particles follow, the solids before the fluids (``assemble``), so particles added later
-(emitters, fluid) are appended at the end and the storage tail is always fluid. The
+particles follow, in an open container (``floor``, ``none``) the solids before the fluids
+(``assemble``); particles added later (emitters, fluid) are appended at the end, so
+there the storage tail is always fluid. The
 simulation renumbers the fluid particles in cell order at every frame start
 (:meth:`ParticleState.permute`) and removes the fluid that leaves an open domain
 (:meth:`ParticleState.remove_fluid`), so a storage index is not an identity: ``id`` is.
@@ -124,7 +125,7 @@ class ParticleState:
         the other fluid particles and every solid and wall in its slot: the fluid slots
         from the first removed one on are compacted (a stable shift down) and ``n``
         shrinks. Needs the last ``len(slots)`` slots of storage to be fluid, which the
-        solids-first order of ``assemble`` guarantees."""
+        solids-first order of ``assemble`` in an open container guarantees."""
         slots = np.unique(np.asarray(slots, dtype=np.int64))
         r = len(slots)
         if r == 0:

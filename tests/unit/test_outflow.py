@@ -144,6 +144,11 @@ def test_removing_fluid_keeps_solid_slots_and_the_fluid_order():
 
 
 def test_assembly_stores_solids_before_fluids_with_ids_in_scene_order(tmp_path):
+    """In an open container (a box keeps the scene's order: it loses no particle)."""
+    box = write(tmp_path, "box.toml", MIXED.replace('type = "floor"', 'type = "box"'))
+    s = assemble(load_scene(box), box).state
+    np.testing.assert_array_equal(s.id[s.moving], np.arange(s.n - s.n_boundary))
+    assert s.kind[s.n_boundary] == Kind.FLUID
     path = write(tmp_path, "mixed.toml", MIXED)
     asm = assemble(load_scene(path), path)
     s = asm.state
