@@ -161,14 +161,16 @@ def test_duck_stream_deforms_the_duck_which_recovers():
     """The jet's own effect on the duck's shape: the same scene with and without the jet,
     compared frame by frame after removing rigid motion (the duck also settles under its own
     weight on the floor, which is not the jet's doing). The jet stops after 400 particles
-    (about 0.9 s at this resolution); the water then runs off."""
+    (about 0.9 s at this resolution); the water then runs off the floor and leaves."""
     sim, wet = _stream_run(["emitters[0].max_particles=400"])
     _, dry = _stream_run(["emitters[0].start=1e29"])  # the tap never opens
     s = sim.state
     water = s.n_boundary + np.nonzero(s.body[s.moving] == 1)[0]
     em = sim.asm.emitters[0]
-    # whole disc layers only: the budget is filled to within one layer
-    assert len(water) == em.emitted and 400 - len(em.disc) < em.emitted <= 400
+    # whole disc layers only: the budget is filled to within one layer; the water that
+    # ran off the floor's edge left through the open sides (outflow)
+    assert len(water) + sim.outflow_count == em.emitted
+    assert 400 - len(em.disc) < em.emitted <= 400
     drift = compression_loss(s, water)
     dent = np.array([shape_error(a, b) for a, b in zip(dry, wet)])
     t = 0.05 * np.arange(1, 41)
