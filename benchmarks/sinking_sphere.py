@@ -124,6 +124,17 @@ class Budget:
         self.work = {w: {n: {"sphere": 0.0, "water": 0.0} for n in self.names}
                      for w in ("start", "mean", "end")}
         self.clamp = {"sphere": 0.0, "water": 0.0}  # kinetic energy the wall clamp removed
+        # the water's work with the mean velocity by region (disjoint, in this order):
+        # within R + H of the sphere's centre, within H of a side wall or the floor, within
+        # H of the initial surface, the rest
+        self.regions = ("near_sphere", "near_walls", "near_surface", "bulk")
+        self.region_work = {n: dict.fromkeys(self.regions, 0.0) for n in self.names}
+        c = sim.scene.container
+        self.lo = np.asarray(c.lower, dtype=float)
+        self.hi = np.asarray(c.upper, dtype=float)
+        self.H = float(sim.ctx.H)
+        self.R = 0.0
+        self.surface = 0.0
         self.integrator = 0.0  # sum of 1/2 dt^2 |F|^2 / m
         self.orig_step = sim.step
         sim.step = self.step
@@ -133,6 +144,19 @@ class Budget:
         solid = s.kind[s.moving] == self.kind_solid
         return solid, ~solid
 
+    def region_of(self, x, solid):
+        """Per moving particle, the index of its region in ``self.regions``."""
+        H = self.H
+        centre = x[solid].mean(axis=0)
+        wall = np.minimum(np.minimum(x[:, 0] - self.lo[0], self.hi[0] - x[:, 0]),
+                          np.minimum(x[:, 1] - self.lo[1], self.hi[1] - x[:, 1]))
+        wall = np.minimum(wall, x[:, 2] - self.lo[2])
+        out = np.full(x.shape[0], 3, dtype=np.int8)
+        out[x[:, 2] > self.surface - H] = 2
+        out[wall < H] = 1
+        out[np.linalg.norm(x - centre, axis=1) < self.R + H] = 0
+        return out
+
     def step(self):
         sim = self.sim
         ctx = sim.ctx
@@ -140,6 +164,7 @@ class Budget:
         nb = s.n_boundary
         solid, water = self.masks()
         v0 = s.v[nb:].copy()
+        x0 = s.x[nb:].copy()
         shares = []
         for p in sim.passes:
             if p.stage == "forces":
@@ -156,10 +181,14 @@ class Budget:
         v1 = s.v[nb:]
         dt = ctx.dt
         vm = 0.5 * (v0 + v1)
+        region = self.region_of(x0, solid)
         for name, df in zip(self.names, shares):
             p0 = np.einsum("ij,ij->i", df, v0)
             pm = np.einsum("ij,ij->i", df, vm)
             p1 = np.einsum("ij,ij->i", df, v1)
+            rw = self.region_work[name]
+            for k, reg in enumerate(self.regions):
+                rw[reg] += dt * float(pm[water & (region == k)].sum())
             for phase, mk in (("sphere", solid), ("water", water)):
                 self.work["start"][name][phase] += dt * float(p0[mk].sum())
                 self.work["mean"][name][phase] += dt * float(pm[mk].sum())
@@ -235,6 +264,8 @@ def run(ratio=2.5, radius_d=4, d=0.01, alpha=0.05, E=1.0e6, ramp=0.05, end_time=
     with tempfile.TemporaryDirectory() as tmp:
         scene, asm, sim = build(data, Path(tmp))
     budget = Budget(sim)
+    budget.R = R
+    budget.surface = data["bodies"][0]["upper"][2]
     sim.refresh_fields()
     s = sim.state
     solid, water = budget.masks()
@@ -265,6 +296,7 @@ def run(ratio=2.5, radius_d=4, d=0.01, alpha=0.05, E=1.0e6, ramp=0.05, end_time=
                "work_mean": {n: dict(w) for n, w in budget.work["mean"].items()},
                "work_end": {n: dict(w) for n, w in budget.work["end"].items()},
                "clamp": dict(budget.clamp), "integrator": budget.integrator,
+               "region_work": {n: dict(w) for n, w in budget.region_work.items()},
                "ke_water_pf": m_added * 0.5 * sph["vz"] ** 2}
         rows.append(row)
         if progress:
@@ -320,6 +352,7 @@ def summary(res: dict) -> dict:
         else:
             removed = -(wm["sphere"] + wm["water"])
         budget.append({"pass": n, "sphere": ws["sphere"], "water": ws["water"],
+                       "sphere_mean_v": wm["sphere"], "water_mean_v": wm["water"],
                        "total": ws["sphere"] + ws["water"],
                        "total_mean_v": wm["sphere"] + wm["water"],
                        "total_end_v": we["sphere"] + we["water"], "dU": du,
@@ -348,16 +381,36 @@ def summary(res: dict) -> dict:
     # pressure's work: -(rho_f / rho_s) W_g,sphere, both integrals of g(t) U), and the rest
     # of the fluid forces' work on it, against potential flow's 1/2 m_added U^2
     by = {r["pass"]: r for r in budget}
-    wg_s = by["body_force"]["sphere"]
+    # (all with the step's mean velocity, for which the sphere's own KE closes)
+    wg_s = by["body_force"]["sphere_mean_v"]
     w_buoy = -wg_s / case["ratio"]
     w_net = wg_s + w_buoy
     fluid = [n for n in ("pressure", "artificial_viscosity", "viscosity") if n in by]
-    w_dyn = {n: by[n]["sphere"] - (w_buoy if n == "pressure" else 0.0) for n in fluid}
+    w_dyn = {n: by[n]["sphere_mean_v"] - (w_buoy if n == "pressure" else 0.0) for n in fluid}
     ke_pf_w = b["ke_water_pf"]
     sphere = {"w_gravity": wg_s, "w_buoyancy": w_buoy, "w_net": w_net, "w_fluid": w_dyn,
-              "w_elastic": by["elastic_force"]["sphere"] if "elastic_force" in by else 0.0,
+              "w_elastic": by["elastic_force"]["sphere_mean_v"] if "elastic_force" in by
+              else 0.0, "w_clamp": b["clamp"]["sphere"],
               "dke": d["ke_sphere"], "ke_water_pf_end": ke_pf_w,
-              "drag_excess": w_net - d["ke_sphere"] - ke_pf_w}
+              "drag_excess": w_net - d["ke_sphere"] - ke_pf_w,
+              "pressure_excess": -w_dyn.get("pressure", 0.0) - ke_pf_w}
+    # the excess resistance as a drag coefficient, per interval after the ramp: the
+    # sphere's dynamic fluid work less potential flow's added-mass energy change
+    wins = []
+    for r0, r1 in zip(rows[:-1], rows[1:]):
+        if r0["t"] < case["ramp"] - 1e-12:
+            continue
+
+        def dyn(r):
+            wg = r["work_mean"]["body_force"]["sphere"]
+            return (sum(r["work_mean"][n]["sphere"] for n in fluid) + wg / case["ratio"]
+                    + r["ke_water_pf"])
+        u = -0.5 * (r0["vz"] + r1["vz"])
+        fd = -(dyn(r1) - dyn(r0)) / max(u * (r1["t"] - r0["t"]), 1e-300)
+        area = math.pi * case["R"] ** 2
+        wins.append({"t": 0.5 * (r0["t"] + r1["t"]), "U": u, "F_excess": fd,
+                     "Cd_excess": fd / (0.5 * RHO_F * u * u * area) if u > 0 else math.nan})
+    sphere["windows"] = wins
     return {"delta": d, "budget": budget, "sphere": sphere, "work_start": w_start,
             "work_mean": w_mean,
             "clamp": clamp, "dke": dke, "integrator": b["integrator"], "gain": gain,
@@ -425,11 +478,20 @@ def render(res: dict) -> str:
                     and sm["w_gravity"] else ""])
     lines += C.md_table(["pass", "W(v_n) on sphere", "W(v_n) on water", "W(v_n)",
                          "W(mean v)", "W(v_n+1)", "dU", "removed", "of gravity's work"], tab)
+    reg = res["rows"][-1]["region_work"]
+    regions = list(next(iter(reg.values())))
+    lines += ["", "The water's share by region, W(mean v) [J]: within R + H of the sphere's "
+              "centre, within H of a side wall or the floor, within H of the initial surface, "
+              "the rest (disjoint, in that order; H the support radius):", ""]
+    lines += C.md_table(["pass"] + regions,
+                        [[n] + [f"{reg[n][r]:+.4e}" for r in regions] for n in reg
+                         if n != "elastic_stress" and n != "elastic_force"])
     d = sm["delta"]
     lines += ["", "Where gravity's work went:", ""]
     w = sm["w_gravity"]
     tab = [["work of gravity, W(v_n+1)", f"{w:.4e}", "100%"],
-           ["added by the integrator", f"{sm['gain']:.4e}", f"{100 * sm['gain'] / w:.1f}%"],
+           ["added by the integrator: W(mean v) - W(v_n+1) of the conservative passes",
+            f"{sm['gain']:.4e}", f"{100 * sm['gain'] / w:.1f}%"],
            ["KE of the sphere", f"{d['ke_sphere']:.4e}", f"{100 * d['ke_sphere'] / w:.1f}%"],
            ["KE of the water", f"{d['ke_water']:.4e}", f"{100 * d['ke_water'] / w:.1f}%"],
            ["compression energy (water)", f"{d['u_eos_water']:.4e}",
@@ -446,6 +508,7 @@ def render(res: dict) -> str:
     lines += C.md_table(["term", "J", "of gravity's work"], tab)
     sp = sm["sphere"]
     lines += ["", "## The sphere's own budget [J]", "",
+              "With the step's mean velocity (the sphere's KE closes on these). "
               "Buoyancy is the hydrostatic part of the pressure's work on the sphere, "
               "-(rho_f / rho_s) x gravity's work on it; the fluid passes' rows are their work on "
               "the sphere less it. Potential flow: the net work goes into the sphere's KE and "
@@ -455,10 +518,29 @@ def render(res: dict) -> str:
            ["net (gravity + buoyancy)", f"{sp['w_net']:+.4e}"]]
     tab += [[f"{n} on the sphere (less buoyancy)", f"{w:+.4e}"] for n, w in sp["w_fluid"].items()]
     tab += [["elastic_force on the sphere", f"{sp['w_elastic']:+.4e}"],
+            ["wall clamp on the sphere", f"{sp['w_clamp']:+.4e}"],
             ["KE of the sphere", f"{sp['dke']:+.4e}"],
             ["water KE of potential flow at the final U", f"{sp['ke_water_pf_end']:+.4e}"],
-            ["excess: net - KE sphere - water KE of potential flow", f"{sp['drag_excess']:+.4e}"]]
+            ["excess: net - KE sphere - water KE of potential flow",
+             f"{sp['drag_excess']:+.4e}"],
+            ["of it, by the pressure: -(pressure less buoyancy) - water KE of potential flow",
+             f"{sp['pressure_excess']:+.4e}"]]
     lines += C.md_table(["term", "J"], tab)
+    wl = sp["windows"]
+    if wl:
+        k = max(len(wl) // 8, 1)
+        lines += ["", "The excess as a force on the sphere, per interval after the ramp "
+                  "(F = -d(dynamic fluid work + potential flow's water KE)/dt / U; "
+                  "C_d = F / (1/2 rho_f U^2 pi R^2)), the samples grouped into about 8 windows; "
+                  "the sphere's speed oscillates, so a single window is noisy:", ""]
+        win20 = []
+        for j in range(0, len(wl) - k + 1, k):
+            grp = wl[j:j + k]
+            U = sum(x["U"] for x in grp) / len(grp)
+            F = sum(x["F_excess"] for x in grp) / len(grp)
+            win20.append([f"{grp[0]['t']:.3f}-{grp[-1]['t']:.3f}", f"{U:.3f}", f"{F:.4f}",
+                          f"{F / (0.5 * RHO_F * U * U * math.pi * case['R'] ** 2):.2f}"])
+        lines += C.md_table(["t [s]", "U [m/s]", "F excess [N]", "C_d excess"], win20)
     if "reference" in res:
         ref = res["reference_summary"]
         rows_m, rows_r = res["rows"][-1], res["reference"]["rows"][-1]
@@ -485,10 +567,11 @@ def render(res: dict) -> str:
     closes = (d["ke_sphere"] + d["ke_water"] + d["u_eos_sphere"] + d["u_eos_water"]
               + d["u_elastic"] + sum(b["removed"] or 0.0 for b in sm["budget"]) - sm["clamp"]
               - w - sm["gain"])
-    lines += ["", "The terms close exactly by construction: their sum less gravity's work and "
-              f"the integrator's is {closes:+.2e} J.",
+    lines += ["", "The terms close by construction but for the kinetic energy's residual "
+              f"(below): their sum less gravity's work and the integrator's is {closes:+.2e} J.",
               f"Kinetic energy: dKE - sum W(mean v) - W_clamp = {sm['closure_mean']:+.3e} J "
-              f"(round-off); with v_n, dKE - sum W(v_n) - W_clamp = {sm['closure_start']:+.3e} J, "
+              "(round-off until the wall clamp first acts; its steps leave the rest); "
+              f"with v_n, dKE - sum W(v_n) - W_clamp = {sm['closure_start']:+.3e} J, "
               f"the integrator's 1/2 dt^2 sum |F|^2/m = {sm['integrator']:.3e} J.",
               f"Gravity's work against the drop of the potential: "
               f"{w:.4e} J against {-(d['pe_sphere'] + d['pe_water']):.4e} J (with g ramped, "
