@@ -439,7 +439,9 @@ def render(res: dict) -> str:
              f"Potential flow: a = (r - 1)/(r + 1/2) g = {sm['a_over_g_pf']:.3f} g. Measured "
              f"(least-squares slope of the sphere's mean v_z from the end of the ramp): "
              f"{sm['a_over_g_after_ramp']:.3f} g to t = {case['end_time']} s, "
-             f"{sm['a_over_g_half_radius']:.3f} g over its first R/2 of travel.", ""]
+             + (f"{sm['a_over_g_half_radius']:.3f} g over its first R/2 of travel."
+                if math.isfinite(sm["a_over_g_half_radius"])
+                else "its first R/2 of travel ends within the ramp."), ""]
     rows = res["rows"]
     step = max(len(rows) // 10, 1)
     pick = rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else [])
