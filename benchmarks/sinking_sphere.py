@@ -17,8 +17,8 @@ with the velocity. Power of pass p on phase S (sphere) or W (water):
 ``P_p = sum_i dF_p,i . v_i``, with ``v`` the velocity at the start of the step (``v_n``,
 at which symplectic Euler evaluates nothing but which the forces see) and, beside it,
 with the step's mean velocity ``(v_n + v_n+1) / 2``, for which ``sum_p P_p dt`` is
-exactly the step's change of kinetic energy (``v_n+1 = v_n + dt F / m``) but for the
-wall clamp. Work ``W_p = sum over steps of P_p dt``. The pressure and artificial
+exactly the step's change of kinetic energy (``v_n+1 = v_n + dt F / m``, taken before the
+wall clamp, whose change of kinetic energy is counted apart). Work ``W_p = sum over steps of P_p dt``. The pressure and artificial
 viscosity run as separate passes (the registry's fusion is not applied; the fused pass
 gives the same forces to round-off, ``physics/pressure_av_fused.py``).
 
@@ -180,7 +180,10 @@ class Budget:
                 p.run(ctx)
         v1 = s.v[nb:]
         dt = ctx.dt
-        vm = 0.5 * (v0 + v1)
+        # the mean velocity of the step before the wall clamp (v_free: v_n + dt F / m), so
+        # that sum_p dF_p . vm dt is the kinetic energy the forces gave; the clamp's change
+        # is counted apart
+        vm = 0.5 * (v0 + v_free)
         region = self.region_of(x0, solid)
         for name, df in zip(self.names, shares):
             p0 = np.einsum("ij,ij->i", df, v0)
@@ -572,7 +575,7 @@ def render(res: dict) -> str:
     lines += ["", "The terms close by construction but for the kinetic energy's residual "
               f"(below): their sum less gravity's work and the integrator's is {closes:+.2e} J.",
               f"Kinetic energy: dKE - sum W(mean v) - W_clamp = {sm['closure_mean']:+.3e} J "
-              "(round-off until the wall clamp first acts; its steps leave the rest); "
+              "(round-off); "
               f"with v_n, dKE - sum W(v_n) - W_clamp = {sm['closure_start']:+.3e} J, "
               f"the integrator's 1/2 dt^2 sum |F|^2/m = {sm['integrator']:.3e} J.",
               f"Gravity's work against the drop of the potential: "
