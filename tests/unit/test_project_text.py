@@ -22,13 +22,13 @@ _S = "sess" + "ion"
 HISTORY = [
     re.compile(p, re.IGNORECASE)
     for p in (
-        r"\b" + _S + r" \d+",                       # 'session 14'
-        r"\b" + _S + r"s? \d+\s*[-\u2013]\s*\d+",   # 'sessions 12-14'
-        r"\bfound in " + "rev" + r"iew\b",          # 'found in review'
-        r"\brev" + r"iew, ",                        # '(review, session 14: ...)'
-        r"\(rev" + r"iew\b",                        # '(review)'
-        r"\bbef" + r"ore \(",                       # 'before (found in ...), X was ...'
-        # 'before fd092c1 it started ...': a git hash, hex digits with a letter and a digit
+        r"\b" + _S + r" \d+",                       # a work session's number
+        r"\b" + _S + r"s? \d+\s*[-\u2013]\s*\d+",   # a range of them
+        r"\bfound in " + "rev" + r"iew\b",          # an inspection named as the finder
+        r"\brev" + r"iew, ",                        # an inspection cited with its date
+        r"\(rev" + r"iew\b",                        # an inspection cited in brackets
+        r"\bbef" + r"ore \(",                       # the state ahead of a fix, told
+        # a git hash as a point in time: hex digits with a letter and a digit
         r"\b(bef" + r"ore|since|until) (?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b",
     )
 ]
