@@ -294,7 +294,7 @@ def assemble(scene, file="") -> Assembly:
     first_id = np.cumsum([0] + [len(p) for p in positions])
     order = list(range(len(scene.bodies)))
     if c.type != "box":
-        order.sort(key=lambda b: materials[scene.bodies[b].material][1].kind == "fluid")
+        order.sort(key=lambda b: fluid[b])
     for b in order:
         body, p = scene.bodies[b], positions[b]
         p = _cell_ordered(p, lo - (c.layers + 1) * d, H)
