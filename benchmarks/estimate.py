@@ -28,8 +28,7 @@ CASES = {"dam_break": ["simulation.end_time=0.3"], "duck_stream": ["simulation.e
 
 def one(scene_name: str, overrides: list[str], threads: int) -> dict:
     from sphsolid.assemble import assemble
-    from sphsolid.cli import _limits_at_start
-    from sphsolid.estimate import estimate
+    from sphsolid.estimate import estimate, first_time_step
     from sphsolid.scene import load_scene
     from sphsolid.simulation import Simulation, frame_times
     from sphsolid.step import build_passes
@@ -38,7 +37,7 @@ def one(scene_name: str, overrides: list[str], threads: int) -> dict:
     sets = overrides + ["output.particles=false"]
     scene = load_scene(path, sets)
     asm = assemble(scene, path)
-    dt, _, _ = _limits_at_start(scene, asm, build_passes(scene, asm))
+    dt, _, _ = first_time_step(scene, asm, build_passes(scene, asm))
     t0 = time.perf_counter()
     est = estimate(scene, asm, dt, threads)
     est_wall = time.perf_counter() - t0

@@ -72,9 +72,8 @@ def run(path, out=None, *, set=(), on_frame: Optional[Callable[[Frame], None]] =
     import json
 
     from .assemble import assemble
-    from .cli import _prepare_out
     from .scene import dump_scene
-    from .simulation import Run, Simulation
+    from .simulation import Run, Simulation, prepare_out
     from .step import Unstable
     from .surface.jobs import set_threads
 
@@ -83,7 +82,7 @@ def run(path, out=None, *, set=(), on_frame: Optional[Callable[[Frame], None]] =
     out = Path(out if out is not None else scene.output.dir)
     set_threads(threads if threads is not None else scene.simulation.threads)
     try:
-        _prepare_out(out, overwrite, path)
+        prepare_out(out, overwrite, path)
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(str(exc)) from None

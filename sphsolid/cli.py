@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import sys
 from pathlib import Path
 
@@ -30,30 +29,14 @@ def _load(args):
     return scene, assemble(scene, args.scene)
 
 
-def _limits_at_start(scene, asm, passes):
-    """The first time step as the passes' own limits give it, with the expected speed and
-    |g| standing in for the flow's: (dt, binding limit, every limit)."""
-    from types import SimpleNamespace
-
-    rule = scene.simulation.time_step
-    probe = SimpleNamespace(rule=rule, h=asm.h)
-    v = asm.expected_max_speed or 0.0
-    g = math.sqrt(sum(x * x for x in scene.simulation.gravity))
-    limits = {"max": rule.max}
-    for p in passes:
-        for name, value in p.dt_limits(probe, v, g):
-            limits[name] = min(value, limits.get(name, math.inf))
-    which = min(limits, key=limits.get)
-    return limits[which], which, limits
-
-
 def cmd_validate(args) -> int:
+    from .estimate import first_time_step
     from .simulation import frame_times
     from .step import build_passes
 
     scene, asm = _load(args)
     passes = build_passes(scene, asm)
-    dt, which, limits = _limits_at_start(scene, asm, passes)
+    dt, which, limits = first_time_step(scene, asm, passes)
     if dt < scene.simulation.time_step.min:
         from .scene import SceneError
 
@@ -103,43 +86,6 @@ def cmd_validate(args) -> int:
     return ExitCode.OK
 
 
-def _prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
-    """Make OUT ready for a fresh run. A run there is replaced only with ``--overwrite``,
-    its meshes and pictures with it (they show the run replaced). A folder that is not a
-    run but holds a file of a run's name (a scene.toml of the user's, say) is left alone
-    unless ``--overwrite``; the scene being run is never overwritten."""
-    is_run = layout.is_run(out)
-    # a run's own scene.toml may be run again in its folder (it is its resolved copy); a
-    # scene.toml of the user's in a folder that is not a run is never replaced
-    if not is_run and scene_path is not None and (out / layout.SCENE).exists() and \
-            (out / layout.SCENE).resolve() == Path(scene_path).resolve():
-        raise OutputError(f"--out {out} would overwrite the scene being run ({scene_path}) "
-                          f"with its resolved copy; choose another --out")
-    # meshes/ and render/ only where OUT is a run: a folder of the user's may hold a
-    # meshes/ of its own, as scenes/ does
-    clash = [name for name in layout.RUN_FILES + (layout.DERIVED if is_run else ())
-             if (out / name).exists()]
-    if not clash:
-        return
-    if not overwrite:
-        if is_run:
-            raise OutputError(f"{out} already holds a run; pass --resume to continue it, "
-                              f"--overwrite to replace it or choose another --out")
-        raise OutputError(f"{out} is not a run folder but holds {', '.join(clash)}, which "
-                          f"a run would replace; choose another --out, or pass "
-                          f"--overwrite to replace them")
-    for name in clash:
-        p = out / name
-        if name in layout.DERIVED:
-            from .surface.commands import remove_mesh_and_render_files
-
-            remove_mesh_and_render_files(p)
-        elif p.is_dir():
-            shutil.rmtree(p)
-        else:
-            p.unlink()
-
-
 def _checkpoint_to_resume(out: Path):
     """--resume: ``(checkpoint, fresh)``. The checkpoint of OUT's run, or None where OUT
     holds no run yet, or a run stopped before its first checkpoint (``fresh``: at most
@@ -163,7 +109,7 @@ def _checkpoint_to_resume(out: Path):
 def cmd_run(args) -> int:
     from .io.progress import Progress
     from .scene import dump_scene
-    from .simulation import Run, Simulation, frame_times, modules_to_compile
+    from .simulation import Run, Simulation, frame_times, modules_to_compile, prepare_out
     from .io import interrupt
     from .step import Unstable, build_passes
     from .surface.jobs import set_threads
@@ -178,7 +124,7 @@ def cmd_run(args) -> int:
             raise OutputError(f"--out {out} is a file, not a folder; choose another --out")
         resume, fresh = _checkpoint_to_resume(out) if args.resume else (None, False)
         if resume is None:
-            _prepare_out(out, args.overwrite or fresh, args.scene)
+            prepare_out(out, args.overwrite or fresh, args.scene)
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(str(exc)) from None

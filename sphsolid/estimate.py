@@ -40,6 +40,24 @@ class Estimate:
     calibration_particles: int
 
 
+def first_time_step(scene, asm, passes):
+    """The first time step as the passes' own limits give it, with the expected speed and
+    |g| standing in for the flow's: (dt, binding limit, every limit). ``validate`` prints
+    it, and :func:`particle_steps` counts the run's steps at it."""
+    from types import SimpleNamespace
+
+    rule = scene.simulation.time_step
+    probe = SimpleNamespace(rule=rule, h=asm.h)
+    v = asm.expected_max_speed or 0.0
+    g = math.sqrt(sum(x * x for x in scene.simulation.gravity))
+    limits = {"max": rule.max}
+    for p in passes:
+        for name, value in p.dt_limits(probe, v, g):
+            limits[name] = min(value, limits.get(name, math.inf))
+    which = min(limits, key=limits.get)
+    return limits[which], which, limits
+
+
 def particle_steps(scene, asm, dt: float) -> tuple[float, int]:
     """(moving particle-steps, steps) of the run at the time step ``dt``: its moving
     particles averaged over the run, with each emitter's layers added when they are due

@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import math
 import platform
+import shutil
 import time
 from pathlib import Path
 
@@ -30,6 +31,7 @@ import numpy as np
 
 from . import __version__
 from . import checkpoint
+from .errors import OutputError
 from .io import interrupt, layout
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
@@ -266,6 +268,44 @@ def mesh_file_digests(scene) -> dict:
 
     return {b.name: {"file": str(b.file), "sha256": file_sha256(b.file)}
             for b in scene.bodies if b.shape == "mesh"}
+
+
+def prepare_out(out: Path, overwrite: bool, scene_path=None) -> None:
+    """Make OUT ready for a fresh run. A run there is replaced only with ``--overwrite``,
+    its meshes and pictures with it (they show the run replaced). A folder that is not a
+    run but holds a file of a run's name (a scene.toml of the user's, say) is left alone
+    unless ``--overwrite``; the scene being run is never overwritten."""
+    is_run = layout.is_run(out)
+    # a run's own scene.toml may be run again in its folder (it is its resolved copy); a
+    # scene.toml of the user's in a folder that is not a run is never replaced
+    if not is_run and scene_path is not None and (out / layout.SCENE).exists() and \
+            (out / layout.SCENE).resolve() == Path(scene_path).resolve():
+        raise OutputError(f"--out {out} would overwrite the scene being run ({scene_path}) "
+                          f"with its resolved copy; choose another --out")
+    # meshes/ and render/ only where OUT is a run: a folder of the user's may hold a
+    # meshes/ of its own, as scenes/ does
+    clash = [name for name in layout.RUN_FILES + (layout.DERIVED if is_run else ())
+             if (out / name).exists()]
+    if not clash:
+        return
+    if not overwrite:
+        if is_run:
+            raise OutputError(f"{out} already holds a run; pass --resume to continue it, "
+                              f"--overwrite to replace it or choose another --out")
+        raise OutputError(f"{out} is not a run folder but holds {', '.join(clash)}, which "
+                          f"a run would replace; choose another --out, or pass "
+                          f"--overwrite to replace them")
+    for name in clash:
+        p = out / name
+        if name in layout.DERIVED:
+            from .surface.commands import remove_mesh_and_render_files
+
+            remove_mesh_and_render_files(p)
+        elif p.is_dir():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+
 
 
 class Run:
