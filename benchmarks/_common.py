@@ -334,22 +334,9 @@ def restored(scene_path: str, out: str):
     frame), with no frame start inside the next simulated second, so that timed steps are
     plain steps. ``sphsolid`` is imported here, at the call: in ``ab.py revision``'s timed
     process that is the revision's package, first on ``PYTHONPATH``."""
-    from sphsolid import checkpoint
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation, frame_times
+    from sphsolid import api
 
-    scene = load_scene(scene_path)
-    asm = assemble(scene, scene_path)
-    sim = Simulation(scene, asm)
-    ck = checkpoint.read(f"{out}/{checkpoint.NAME}")
-    # the frame schedule through the checkpoint's frame (the run may have had a shorter
-    # end_time: the fingerprint leaves it out)
-    t = float.fromhex(ck["meta"]["t_hex"])
-    times = frame_times(max(scene.simulation.end_time, t + 1.0), scene.simulation.fps)
-    checkpoint.restore(sim, ck, checkpoint.fingerprint(scene, asm), times, out)
-    sim.t_next_frame = sim.t + 1.0
-    return sim
+    return api.simulation(scene_path, checkpoint=out)
 
 
 def timed(fn) -> tuple[float, float]:

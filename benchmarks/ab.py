@@ -149,15 +149,11 @@ def cmd_revision(args) -> int:
 
 # --------------------------------------------------------------------------- interface
 def interface_sim(iface: str, sets: list[str], warmup: int):
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
+    from sphsolid import api
 
-    scene = load_scene(C.SCENES / "two_fluids.toml",
-                       list(sets) + [f'physics.pressure.interface="{iface}"',
-                                     "simulation.end_time=100.0"])
-    sim = Simulation(scene, assemble(scene))
-    sim.refresh_fields()
+    sim = api.simulation(C.SCENES / "two_fluids.toml",
+                         list(sets) + [f'physics.pressure.interface="{iface}"',
+                                       "simulation.end_time=100.0"])
     sim.t_next_frame = 100.0
     C.steps(sim, warmup)()
     return sim

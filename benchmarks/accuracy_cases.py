@@ -89,9 +89,7 @@ def _load(case, overrides, edit=None):
     needs no checkout."""
     import tempfile
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
+    from sphsolid import api
 
     name = SCENE_OF[case["study"]]
     text = case.get("scene_toml")
@@ -100,14 +98,13 @@ def _load(case, overrides, edit=None):
         if text is not None:
             path = Path(tmp) / name
             path.write_text(text)
-        scene = load_scene(path, list(overrides))
+        scene = api.load_scene(path, list(overrides))
         if edit is not None:
             scene = edit(scene)
-        sim = Simulation(scene, assemble(scene, path))
+        sim = api.simulation(scene)
     seed = case.get("perturb_seed") or 0
     if seed:
         perturb(sim, seed, float(scene.simulation.particle_spacing))
-    sim.refresh_fields()
     return sim
 
 
@@ -124,6 +121,8 @@ def perturb(sim, seed: int, d: float) -> None:
         order = np.lexsort((rng.random(len(slots)), sim.cells.cell_keys(s.x[slots])))
         s.permute(slots, slots[order])
     s.x[nb:n] += PERTURB_AMPLITUDE * d * rng.uniform(-1.0, 1.0, (n - nb, 3))
+    sim.cells.invalidate()  # neighbours, density and pressure of the moved particles
+    sim.refresh_fields()
 
 
 class Clock:

@@ -27,25 +27,17 @@ CASES = {"dam_break": ["simulation.end_time=0.3"], "duck_stream": ["simulation.e
 
 
 def one(scene_name: str, overrides: list[str], threads: int) -> dict:
-    from sphsolid.assemble import assemble
-    from sphsolid.estimate import estimate, first_time_step
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation, frame_times
-    from sphsolid.step import build_passes
+    from sphsolid import api
 
     path = ROOT / "scenes" / f"{scene_name}.toml"
-    sets = overrides + ["output.particles=false"]
-    scene = load_scene(path, sets)
-    asm = assemble(scene, path)
-    dt, _, _ = first_time_step(scene, asm, build_passes(scene, asm))
+    scene = api.load_scene(path, overrides + ["output.particles=false"])
     t0 = time.perf_counter()
-    est = estimate(scene, asm, dt, threads)
+    est = api.estimate(scene, threads=threads)
     est_wall = time.perf_counter() - t0
-    sim = Simulation(scene, asm)
-    sim.refresh_fields()
+    sim = api.simulation(scene)
     sim.step()  # the first calls: not part of what the estimate estimates
     t0 = time.perf_counter()
-    for t in frame_times(scene.simulation.end_time, scene.simulation.fps)[1:]:
+    for t in api.frame_times(scene)[1:]:
         sim.advance_to(t)
     real = time.perf_counter() - t0
     return {"scene": scene_name, "overrides": overrides, "estimate_s": est.seconds,

@@ -70,17 +70,12 @@ def prepare(name: str, overrides, threads: int, warmup: str):
     warm-up wall seconds)."""
     import numba
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
+    from sphsolid import api
 
     numba.set_num_threads(threads)
-    path = C.SCENES / f"{name}.toml"
-    scene = load_scene(path, list(overrides))
-    sim = Simulation(scene, assemble(scene, path))
-    fps = scene.simulation.fps
     t0 = time.perf_counter()
-    sim.refresh_fields()
+    sim = api.simulation(C.SCENES / f"{name}.toml", list(overrides))
+    fps = sim.scene.simulation.fps
     if warmup == "auto":
         # until the tap has emitted everything (the stream's full particle count), then one
         # frame more; scenes without emitters: 3 frames (the duck meets the water)

@@ -41,16 +41,12 @@ QUICK_SPACINGS = [0.04, 0.02, 0.04 / 3]
 def worker(d: float, threads: int, warmup: int, repeats: int, target: float) -> dict:
     import numba
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
+    from sphsolid import api
 
     numba.set_num_threads(threads)
     rss_imports = C.current_rss_bytes()
     # tiny run: every kernel compiled (or loaded from the cache) before the baseline
-    tiny = load_scene(SCENE, ["simulation.particle_spacing=0.04"])
-    s0 = Simulation(tiny, assemble(tiny, SCENE))
-    s0.refresh_fields()
+    s0 = api.simulation(SCENE, ["simulation.particle_spacing=0.04"])
     for _ in range(3):
         s0.step()
     del s0
@@ -60,10 +56,7 @@ def worker(d: float, threads: int, warmup: int, repeats: int, target: float) -> 
     rss_base = C.current_rss_bytes()
     peak_base = C.peak_rss_bytes()
     t0 = time.perf_counter()
-    scene = load_scene(SCENE, [f"simulation.particle_spacing={d}"])
-    asm = assemble(scene, SCENE)
-    sim = Simulation(scene, asm)
-    sim.refresh_fields()
+    sim = api.simulation(SCENE, [f"simulation.particle_spacing={d}"])
     setup = time.perf_counter() - t0
     st = sim.state
     n_moving, n_total = st.n - st.n_boundary, st.n
@@ -95,7 +88,7 @@ def worker(d: float, threads: int, warmup: int, repeats: int, target: float) -> 
         "bytes_above_baseline": peak - rss_base,
         "bytes_per_particle": (peak - rss_base) / n_total,
         "bytes_per_moving_particle": (peak - rss_base) / n_moving,
-        "estimate_bytes": asm.memory_bytes(),
+        "estimate_bytes": sim.asm.memory_bytes(),
     }
 
 

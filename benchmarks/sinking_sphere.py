@@ -93,20 +93,12 @@ def scene_dict(ratio=2.5, radius_d=4, d=0.01, alpha=0.05, E=1.0e6, ramp=0.05,
 def build(data: dict, tmp: Path):
     import tomli_w
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
-    from sphsolid.step import build_passes
+    from sphsolid import api
 
     p = tmp / "sinking_sphere.toml"
     p.write_text(tomli_w.dumps(data), encoding="utf-8")
-    scene = load_scene(p)
-    asm = assemble(scene, p)
-    sim = Simulation(scene, asm)
-    sim.passes = build_passes(scene, asm, fusions=())  # pressure and AV apart
-    sim.timers = {q.name: 0.0 for q in sim.passes}
-    sim.first_call_timers = dict(sim.timers)
-    return scene, asm, sim
+    sim = api.simulation(p, fuse=False)  # pressure and AV apart
+    return sim.scene, sim.asm, sim
 
 
 # --------------------------------------------------------------------------- the budget
@@ -269,7 +261,6 @@ def run(ratio=2.5, radius_d=4, d=0.01, alpha=0.05, E=1.0e6, ramp=0.05, end_time=
     budget = Budget(sim)
     budget.R = R
     budget.surface = data["bodies"][0]["upper"][2]
-    sim.refresh_fields()
     s = sim.state
     solid, water = budget.masks()
     V = float((s.mass[s.moving][solid] / s.rest_density[s.moving][solid]).sum())

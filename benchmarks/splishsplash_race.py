@@ -60,12 +60,11 @@ SCENE = C.SCENES / "dam_break.toml"
 # problem description shared by both workers (plain numbers, JSON-serialisable)
 # --------------------------------------------------------------------------------------
 def describe(overrides, end_time) -> dict:
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
+    from sphsolid import api
 
     sets = list(overrides) + ([f"simulation.end_time={end_time}"] if end_time else [])
-    scene = load_scene(SCENE, sets)
-    asm = assemble(scene, SCENE)
+    sim = api.simulation(SCENE, sets)
+    scene, asm = sim.scene, sim.asm
     assert scene.container.type == "box" and len(scene.bodies) == 1
     body = scene.bodies[0]
     mat = next(m for m in scene.materials if m.name == body.material)
@@ -98,19 +97,16 @@ def frame_list(end_time: float, fps: float) -> list[float]:
 def worker_sphsolid(problem: dict, threads: int) -> dict:
     import numba
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation, frame_times
+    from sphsolid import api
 
     numba.set_num_threads(threads)
     t_setup = time.perf_counter()
-    scene = load_scene(SCENE, problem["overrides"])
-    sim = Simulation(scene, assemble(scene, SCENE))
-    sim.refresh_fields()
+    sim = api.simulation(SCENE, problem["overrides"])
+    scene = sim.scene
     setup = time.perf_counter() - t_setup
     s = sim.state
     d = problem["d"]
-    frames = frame_times(scene.simulation.end_time, scene.simulation.fps)[1:]
+    frames = api.frame_times(scene)[1:]
     wall, first = 0.0, None
     rec = []
     for tf in frames:

@@ -7,8 +7,9 @@ Each run is a fresh Python subprocess with ``NUMBA_CACHE_DIR`` pointing at a tem
 folder: empty for the cold run (every kernel compiled), then the same folder again for the
 warm run (every kernel loaded from the cache). Numba's cache is keyed to the source
 file's absolute path, so a fresh clone or a new install location starts cold. A run
-reports its phases from its own clock (import sphsolid, load and assemble the scene,
-``refresh_fields``: neighbours, density and pressure; the first full step) and the parent
+reports its phases from its own clock (import sphsolid; ``api.load_scene``: read and check
+the scene; ``api.simulation``: sample the bodies and walls, then neighbours, density and
+pressure; the first full step) and the parent
 times the whole subprocess, interpreter start-up included. Repeats: a new cold folder each
 time; the median is reported, with the cache's file count and size after the cold run.
 
@@ -28,31 +29,27 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common as C  # noqa: E402
 
-PHASES = ("import_s", "assemble_s", "refresh_fields_s", "first_step_s", "to_first_step_s")
+PHASES = ("import_s", "load_s", "build_s", "first_step_s", "to_first_step_s")
 
 
 def worker(scene: str, overrides, threads: int) -> dict:
     t0 = time.perf_counter()
     import numba
 
-    from sphsolid.assemble import assemble
-    from sphsolid.scene import load_scene
-    from sphsolid.simulation import Simulation
+    from sphsolid import api
 
     t1 = time.perf_counter()
     numba.set_num_threads(threads)
-    path = C.SCENES / f"{scene}.toml"
-    sc = load_scene(path, list(overrides))
-    sim = Simulation(sc, assemble(sc, path))
+    sc = api.load_scene(C.SCENES / f"{scene}.toml", list(overrides))
     t2 = time.perf_counter()
-    sim.refresh_fields()
+    sim = api.simulation(sc)
     t3 = time.perf_counter()
     sim.t_next_frame = 1.0 / sc.simulation.fps
     sim.step()
     t4 = time.perf_counter()
     sim.step()
     t5 = time.perf_counter()
-    return {"import_s": t1 - t0, "assemble_s": t2 - t1, "refresh_fields_s": t3 - t2,
+    return {"import_s": t1 - t0, "load_s": t2 - t1, "build_s": t3 - t2,
             "first_step_s": t4 - t3, "second_step_s": t5 - t4, "to_first_step_s": t4 - t0,
             "moving_particles": sim.state.n - sim.state.n_boundary,
             "wall_particles": sim.state.n_boundary, "passes": sim.pass_names,
@@ -97,13 +94,13 @@ def render(res: dict) -> str:
         for mode in ("cold", "warm"):
             m = s[mode]
             rows.append([key, mode, s.get("moving_particles"), m.get("import_s"),
-                         m.get("assemble_s"), m.get("refresh_fields_s"), m.get("first_step_s"),
+                         m.get("load_s"), m.get("build_s"), m.get("first_step_s"),
                          m.get("to_first_step_s"), m.get("process_wall_s"),
                          m.get("second_step_s")])
         rows.append([key, "cold / warm", None, None, None, None, None,
                      s.get("ratio_to_first_step"), s.get("ratio_process"), None])
-    L += C.md_table(["scene", "cache", "particles", "import", "load + assemble",
-                     "refresh_fields", "first step", "to first step (in process)",
+    L += C.md_table(["scene", "cache", "particles", "import", "load scene",
+                     "build (sample, fields)", "first step", "to first step (in process)",
                      "whole process", "second step"], rows)
     for key, s in res["scenes"].items():
         cs = s.get("cache")

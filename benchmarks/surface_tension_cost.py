@@ -24,16 +24,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _common import (finish_machine, machine_info, machine_md,  # noqa: E402
                      md_table, median, write_results)
 
-from sphsolid.assemble import assemble  # noqa: E402
-from sphsolid.scene import load_scene  # noqa: E402
-from sphsolid.simulation import Simulation  # noqa: E402
+from sphsolid import api  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ST_PASSES = ("surface_normal", "surface_curvature", "surface_tension")
 
 
 def variant(path, model):
-    scene = load_scene(path)
+    scene = api.load_scene(path)
     ph = scene.physics
     if model is None:
         mats = tuple(dataclasses.replace(m, surface_tension=0.0) for m in scene.materials)
@@ -43,8 +41,7 @@ def variant(path, model):
         st = dataclasses.replace(ph.surface_tension, model=model,
                                  pairs=() if model == "mueller2003" else ph.surface_tension.pairs)
         scene = dataclasses.replace(scene, physics=dataclasses.replace(ph, surface_tension=st))
-    sim = Simulation(scene, assemble(scene, path))
-    sim.refresh_fields()
+    sim = api.simulation(scene)
     sim.t_next_frame = 1e9
     for _ in range(5):  # compile / load the cache
         sim.step()

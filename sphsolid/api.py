@@ -8,6 +8,13 @@
     for f in api.read_frames("out/dam"):
         print(f.time, f.v[f.kind == 0].mean(axis=0))
 
+For a study that steps a scene itself (the benchmarks do), ``simulation`` builds the
+stepping object without writing anything:
+
+    sim = api.simulation("scenes/dam_break.toml", set=["simulation.particle_spacing=0.02"])
+    sim.advance_to(0.1)                  # step to t = 0.1 s
+    sim.state.x[sim.state.moving]        # positions of the moving particles [m]
+
 ``run`` writes what ``sphsolid run`` writes (frames, ``run.json``, the checkpoint) and
 raises what the command reports as an error: a :class:`~sphsolid.errors.CommandError`
 subclass whose ``code`` is the command's exit code (a bad scene: ``SceneError``; an OUT
@@ -51,6 +58,90 @@ def load_scene(path, set=()):
     from .scene import load_scene as _load
 
     return _load(path, list(set))
+
+
+def simulation(scene, set=(), *, checkpoint=None, fuse=True):
+    """A :class:`~sphsolid.simulation.Simulation` of ``scene`` (a path, with ``set``
+    overrides, or a scene from :func:`load_scene`), its bodies and walls sampled and its
+    fields (neighbours, density, pressure) made for t = 0, ready to step. Nothing is
+    written. ``checkpoint``: an OUT folder of a finished or stopped run of the same scene,
+    whose last frame's state the simulation starts from (as ``run --resume`` does; only
+    ``simulation.end_time`` and ``threads`` may differ); the next frame start is then
+    pushed a simulated second away, so that ``step`` is a plain step. ``fuse=False``
+    keeps every effect in passes of its own where the step would fuse two into one pair
+    loop (pressure and artificial viscosity): the same physics, slower, with each force
+    apart for a study to weigh.
+
+    What a study reads and calls on it:
+
+    - ``step()``, ``advance_to(t)``: one time step; steps until ``t`` [s], the last step
+      landing on it;
+    - ``t``, ``dt``, ``steps``: the simulated time [s], the last step [s], steps taken;
+    - ``state``: the particles (``x``, ``v`` [m/s], ``density``, ``pressure``, ``kind``,
+      ``body``, ``id``, ``mass``; walls first, ``state.moving`` selects the rest);
+    - ``passes``, ``timers``, ``first_call_timers``: the step's passes in order, and
+      each pass's wall seconds (the first call, which compiles, apart);
+    - ``t_next_frame``: the next frame's time [s]; a step never passes it;
+    - ``dt_stats``: the smallest, largest and summed step, and how often each limit set it.
+
+    Raises ``SceneError`` for a bad scene and ``CheckpointError`` for a checkpoint of
+    another scene."""
+    from .assemble import assemble
+    from .simulation import Simulation
+
+    path = ""
+    if isinstance(scene, (str, Path)):
+        path = scene
+        scene = load_scene(scene, set)
+    elif set:
+        raise TypeError("set= applies to a scene path, not to a loaded scene")
+    sim = Simulation(scene, assemble(scene, path), fuse=fuse)
+    if checkpoint is None:
+        sim.refresh_fields()
+        return sim
+    from . import checkpoint as ckpt
+    from .simulation import frame_times
+
+    folder = Path(checkpoint)
+    ck = ckpt.read(folder / ckpt.NAME)
+    t = float.fromhex(ck["meta"]["t_hex"])
+    # the frame schedule through the checkpoint's frame (the run may have had another
+    # end_time: the fingerprint leaves it out)
+    times = frame_times(max(scene.simulation.end_time, t + 1.0), scene.simulation.fps)
+    ckpt.restore(sim, ck, ckpt.fingerprint(scene, sim.asm), times, folder)
+    sim.t_next_frame = sim.t + 1.0
+    return sim
+
+
+def frame_times(scene) -> list:
+    """The frame times [s] of a loaded scene, frame 0 (t = 0) first: every 1/fps, and
+    ``end_time`` last where it falls between two."""
+    from .simulation import frame_times as _times
+
+    return _times(scene.simulation.end_time, scene.simulation.fps)
+
+
+def estimate(scene, set=(), *, threads=None):
+    """What ``sphsolid validate --estimate`` prints, as an
+    :class:`~sphsolid.estimate.Estimate`: the run's wall time [s] (``seconds``), its steps
+    at the first time step, its moving particle-steps and the cost per particle-step [s]
+    timed now on a calibration block at ``threads`` (default: the scene's
+    ``simulation.threads``). ``scene``: a path, with ``set`` overrides, or a loaded
+    scene. An estimate: the step shrinks where the flow speeds up."""
+    from .assemble import assemble
+    from .estimate import estimate as _estimate
+    from .estimate import first_time_step
+    from .step import build_passes
+
+    path = ""
+    if isinstance(scene, (str, Path)):
+        path = scene
+        scene = load_scene(scene, set)
+    elif set:
+        raise TypeError("set= applies to a scene path, not to a loaded scene")
+    asm = assemble(scene, path)
+    dt, _, _ = first_time_step(scene, asm, build_passes(scene, asm))
+    return _estimate(scene, asm, dt, threads if threads is not None else scene.simulation.threads)
 
 
 def _frame_of(k: int, sim) -> Frame:

@@ -107,7 +107,7 @@ class Simulation:
     attribute of the simulation (``sim.t``, ``sim.dt``, ``sim.start``, ...), so a pass can
     be run on either."""
 
-    def __init__(self, scene, asm):
+    def __init__(self, scene, asm, fuse: bool = True):
         self.scene = scene
         self.asm = asm
         self.ctx = StepContext(
@@ -119,7 +119,9 @@ class Simulation:
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled
-        self.passes = build_passes(scene, asm)
+        # fuse=False: each effect in passes of its own (the registry's fusions undone), so
+        # a study can time or weigh each effect's force apart; the same physics
+        self.passes = build_passes(scene, asm) if fuse else build_passes(scene, asm, fusions=())
         if (self.cells.skin > 0.0 and self.cells.patch_fraction > 0.0
                 and any(p.stage == "neighbors" for p in self.passes)):
             _compile_patch_kernels()

@@ -51,3 +51,49 @@ def test_errors_are_the_command_s(tmp_path):
     assert exc.value.code == ExitCode.OUTPUT
     with pytest.raises(OutputError):
         list(api.read_frames(tmp_path / "nothing"))
+
+
+def test_simulation_steps_as_run_does_and_restores_a_checkpoint(tmp_path):
+    numba.set_num_threads(1)
+    rec = api.run(SCENE, tmp_path / "out", set=SETS, threads=1)
+    frames = list(api.read_frames(tmp_path / "out"))
+    sim = api.simulation(SCENE, SETS)
+    times = api.frame_times(sim.scene)
+    assert times == pytest.approx([f["time"] for f in rec["frames"]], abs=1e-12)
+    sim.advance_to(times[1])
+    s = sim.state
+    order = s.id_order()
+    # the same steps as the run's: frame 1 as written (float32)
+    np.testing.assert_allclose(s.x[s.moving][order], frames[1].x, rtol=0, atol=1e-6)
+    assert sim.steps == rec["frames"][1]["step"]
+    # from the run's checkpoint (its last frame): the state it wrote, then plain steps
+    back = api.simulation(SCENE, SETS, checkpoint=tmp_path / "out")
+    assert back.t == pytest.approx(times[-1], abs=1e-12)
+    b = back.state
+    np.testing.assert_allclose(b.x[b.moving][b.id_order()], frames[-1].x, rtol=0, atol=1e-6)
+    assert back.t_next_frame > back.t + 0.5
+    t0 = back.t
+    back.step()
+    assert back.t > t0 and np.all(np.isfinite(b.x))
+
+
+def test_simulation_unfused_is_the_same_physics():
+    """fuse=False splits the fused pressure + artificial-viscosity pass: the same forces
+    (sums in another order: round-off)."""
+    numba.set_num_threads(1)
+    a = api.simulation(SCENE, SETS)
+    b = api.simulation(SCENE, SETS, fuse=False)
+    assert len(b.passes) > len(a.passes)
+    for sim in (a, b):
+        sim.t_next_frame = 1.0
+        for _ in range(20):
+            sim.step()
+    np.testing.assert_allclose(a.state.x, b.state.x, rtol=0, atol=1e-9)
+    with pytest.raises(TypeError):
+        api.simulation(a.scene, SETS)  # overrides go with a path
+
+
+def test_estimate_is_validate_s(tmp_path, capsys):
+    est = api.estimate(SCENE, SETS, threads=1)
+    assert est.seconds > 0 and est.steps > 0 and est.threads == 1
+    assert est.seconds == pytest.approx(est.particle_steps * est.cost, rel=1e-9)
