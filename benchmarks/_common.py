@@ -334,9 +334,19 @@ def restored(scene_path: str, out: str):
     frame), with no frame start inside the next simulated second, so that timed steps are
     plain steps. ``sphsolid`` is imported here, at the call: in ``ab.py revision``'s timed
     process that is the revision's package, first on ``PYTHONPATH``."""
-    from sphsolid import api
+    from sphsolid import api, checkpoint
+    from sphsolid.simulation import frame_times
 
-    return api.simulation(scene_path, checkpoint=out)
+    sim = api.simulation(scene_path)
+    ck = checkpoint.read(f"{out}/{checkpoint.NAME}")
+    # the checkpoint's own fingerprint: two revisions whose scene schemas differ (a key
+    # added) fingerprint the same scene differently, and a timing needs the same state only
+    t = float.fromhex(ck["meta"]["t_hex"])
+    sc = sim.scene.simulation
+    times = frame_times(max(sc.end_time, t + 1.0), sc.fps)  # through the checkpoint's frame
+    checkpoint.restore(sim, ck, ck["meta"]["fingerprint"], times, out)
+    sim.t_next_frame = sim.t + 1.0
+    return sim
 
 
 def timed(fn) -> tuple[float, float]:

@@ -1,6 +1,6 @@
 """How close ``sphsolid validate --estimate`` comes to the real wall time of a run.
 
-    python benchmarks/estimate.py                  # dam_break 0.3 s, duck_stream 1 s, 2 threads
+    python benchmarks/estimate.py                  # dam_break 0.3 s, duck_stream, duck_sink 1 s
     python benchmarks/estimate.py --threads 1 --repeats 3
 
 For each scene: the estimate (``sphsolid.estimate.estimate``, the same as ``validate
@@ -23,7 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common as C  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-CASES = {"dam_break": ["simulation.end_time=0.3"], "duck_stream": ["simulation.end_time=1.0"]}
+CASES = {"dam_break": ["simulation.end_time=0.3"], "duck_stream": ["simulation.end_time=1.0"],
+         "duck_sink": ["simulation.end_time=1.0"]}
 
 
 def one(scene_name: str, overrides: list[str], threads: int) -> dict:

@@ -22,7 +22,7 @@ from .emitter import Emitter
 from .physics.viscosity_paper import max_effective_viscosity
 from .geometry import Lattice, sample_bodies
 from .geometry.sampling import GeometryError
-from .kernels import KERNEL_SETS, KernelSet, lattice_sum
+from .kernels import KERNEL_SETS, KernelSet, lattice_sum, period_box
 from .physics.boundary_akinci2012 import akinci_volumes, flat_wall_calibration, sample_walls
 from .physics.elasticity_paper import RestConfiguration, lame, p_wave_speed
 from .scene import SceneError
@@ -62,6 +62,10 @@ class Assembly:
     walled: np.ndarray = None
     grid_lo: np.ndarray = None
     grid_hi: np.ndarray = None
+    # the axes (0, 1, 2) on which the domain wraps around, and its periods for the pair
+    # loops (kernels.period_box; all 0 where nothing wraps)
+    periodic: tuple = ()
+    box: np.ndarray = None
     rest: object = None             # elasticity_paper.RestConfiguration of all solids
     lame_lambda: np.ndarray = None  # Pa, per solid row
     lame_mu: np.ndarray = None      # Pa, per solid row
@@ -268,9 +272,10 @@ def assemble(scene, file="") -> Assembly:
     except GeometryError as exc:
         raise SceneError(file, exc.key, exc.message) from None
 
-    walls = sample_walls(c.type, lo, hi, d, c.layers)
+    periodic = tuple("xyz".index(a) for a in c.periodic)
+    walls = sample_walls(c.type, lo, hi, d, c.layers, periodic)
     cal = flat_wall_calibration(kernels.value, d, H, c.layers, delta0)
-    vb = akinci_volumes(walls, kernels.value, H) * cal
+    vb = akinci_volumes(walls, kernels.value, H, lo, hi, periodic) * cal
 
     n_moving = sum(len(p) for p in positions)
     budget = sum(e.max_particles for e in scene.emitters)
@@ -343,6 +348,7 @@ def assemble(scene, file="") -> Assembly:
         walled[2, 0] = True
     elif c.type == "none":
         walled[:] = False
+    walled[list(periodic)] = False  # a periodic axis has neither walls nor open faces
     margin = (c.layers + 1) * d
     return Assembly(state=state, kernels=kernels, d=d, H=H, h=0.5 * H, delta0=delta0, c=cs,
                     c_source=src, expected_max_speed=vexp, nu_max=nu_max,
@@ -350,7 +356,8 @@ def assemble(scene, file="") -> Assembly:
                     box_lo=lo.copy(), box_hi=hi.copy(), walled=walled,
                     grid_lo=lo - margin, grid_hi=hi + margin, rest=rest, lame_lambda=lam,
                     lame_mu=mu, p_wave_max=cp, held=held, emitters=emitters,
-                    neighbor_skin=scene.simulation.neighbor_skin)
+                    neighbor_skin=scene.simulation.neighbor_skin, periodic=periodic,
+                    box=period_box(lo, hi, periodic))
 
 
 def _cell_ordered(p: np.ndarray, origin, H: float) -> np.ndarray:

@@ -202,3 +202,41 @@ def lattice_sum(kid, d, H):
                 s += w(kid, r, H)
     return s
 
+
+
+# ------------------------------------------------------------------ periodic separations
+def period_box(lower, upper, axes):
+    """The ``box`` the pair loops take for a domain ``[lower, upper]`` [m] that wraps
+    around on ``axes`` (0, 1, 2 for x, y, z): ``[Lx, Ly, Lz, 1/Lx, 1/Ly, 1/Lz]`` with both
+    entries 0 on an axis that does not wrap; ``None`` (:data:`NO_PERIOD`) where no axis
+    wraps."""
+    if not axes:
+        return NO_PERIOD
+    box = np.zeros(6, dtype=FLOAT)
+    for a in axes:
+        L = float(upper[a]) - float(lower[a])
+        box[a] = L
+        box[3 + a] = 1.0 / L
+    return box
+
+
+#: The ``box`` of a domain that wraps on no axis. ``None``, not zeros: Numba compiles the
+#: pair loops for it without the nearest-image arithmetic (:func:`minimum_image`).
+NO_PERIOD = None
+
+
+@njit(cache=True, inline="always")
+def minimum_image(ex, ey, ez, box):
+    """The separation ``(ex, ey, ez)`` [m] of a pair, moved by whole periods onto the
+    nearest image on the axes that wrap (``box``: :func:`period_box`; an axis that does
+    not wrap has ``L = 1/L = 0`` and keeps ``e`` exactly). A periodic axis is longer than
+    2 H (the scene loader refuses shorter ones), so a pair closer than H has one image
+    that close. With ``box`` None (no axis wraps) Numba prunes the arithmetic away at
+    compile time: the loops of a scene without periodic axes are the plain ones."""
+    if box is None:
+        return ex, ey, ez
+    # np.floor stays a float (math.floor would convert to an integer and back)
+    ex -= box[0] * np.floor(ex * box[3] + 0.5)
+    ey -= box[1] * np.floor(ey * box[4] + 0.5)
+    ez -= box[2] * np.floor(ez * box[5] + 0.5)
+    return ex, ey, ez

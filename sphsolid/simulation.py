@@ -35,7 +35,7 @@ from .errors import OutputError
 from .io import interrupt, layout
 from .io.files import atomic_write_json, atomic_write_text
 from .io.frames import FrameWriter, write_dump
-from .neighbors import CellList
+from .neighbors import CellList, PeriodicCellList
 from .physics.effect import CONTEXT_FIELDS, FIELD_STAGES, StepContext
 from .physics.integrator import Integrate
 from .state import Kind
@@ -110,12 +110,17 @@ class Simulation:
     def __init__(self, scene, asm, fuse: bool = True):
         self.scene = scene
         self.asm = asm
+        if asm.periodic:
+            # images across the periodic faces; no skin (neighbors/periodic.py)
+            cells = PeriodicCellList(asm.grid_lo, asm.grid_hi, asm.H, asm.box_lo, asm.box_hi,
+                                     asm.periodic)
+        else:
+            cells = CellList(asm.grid_lo, asm.grid_hi, asm.H,
+                             skin=scene.simulation.neighbor_skin * asm.H,
+                             patch_fraction=scene.simulation.neighbor_patch)
         self.ctx = StepContext(
             state=asm.state, kernels=asm.kernels, H=asm.H, h=asm.h,
-            rule=scene.simulation.time_step,
-            cells=CellList(asm.grid_lo, asm.grid_hi, asm.H,
-                           skin=scene.simulation.neighbor_skin * asm.H,
-                           patch_fraction=scene.simulation.neighbor_patch))
+            rule=scene.simulation.time_step, cells=cells, box=asm.box)
         self.box_lo = asm.box_lo
         self.box_hi = asm.box_hi
         self.walled = asm.walled

@@ -5,8 +5,10 @@ of particle ``i`` are ``index[start[i - first]:start[i - first + 1]]``, every pa
 ``[0, n)`` with ``|x_i - x_j| < H``, the particle itself included (density sums need W(0)).
 Brute force lists them in ascending index order; the cell list in the deterministic order
 of its stencil scan (``cell_list``'s docstring says why and what that order depends on).
+In a domain that wraps around (``periodic``), the pairs are those of the nearest images.
 """
 from .cell_list import CellList
 from .brute_force import brute_force_neighbors
+from .periodic import PeriodicCellList
 
-__all__ = ["CellList", "brute_force_neighbors"]
+__all__ = ["CellList", "PeriodicCellList", "brute_force_neighbors"]

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, grad_factor
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, grad_factor, minimum_image
 from .boundary_akinci2012 import neighbour_velocity
 from .effect import Effect, Pass
 
@@ -43,8 +43,8 @@ def approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
-                               start, index, force):
+def _artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
+                                volume, start, index, force, box):
     n = x.shape[0]
     h = 0.5 * H
     eps = 0.01 * h * h
@@ -70,6 +70,7 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             vx = approach(vi0, vi1, vi2, j, nb, v, ex, ey, ez)
             r2 = ex * ex + ey * ey + ez * ez
             g = grad_factor(kid, math.sqrt(r2), H)
@@ -85,6 +86,14 @@ def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_d
         force[i, 2] -= mi * fz
 
 
+def artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
+                               volume, start, index, force, box=NO_PERIOD):
+    """Adds the artificial viscosity force of every moving particle to ``force``.
+    ``box``: the domain's periods (``kernels.period_box``; default: no axis wraps)."""
+    _artificial_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
+                                volume, start, index, force, box)
+
+
 class ArtificialViscosity(Pass):
     name = "artificial_viscosity"
 
@@ -96,7 +105,7 @@ class ArtificialViscosity(Pass):
         s = ctx.state
         artificial_viscosity_force(ctx.kernels.gradient, ctx.H, self.alpha, self.c,
                                    s.n_boundary, s.x, s.v, s.mass, s.density, s.rest_density,
-                                   s.volume, ctx.start, ctx.index, s.force)
+                                   s.volume, ctx.start, ctx.index, s.force, box=ctx.box)
 
     def dt_limits(self, ctx, v_max, a_max):
         # effective nu = alpha h c / 10 (docs/physics.md (Time step)) under the viscous limit

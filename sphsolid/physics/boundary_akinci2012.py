@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import w
+from ..kernels import NO_PERIOD, minimum_image, period_box, w
 from ..neighbors import CellList
 
 
@@ -54,16 +54,20 @@ def _axis_coords(lo, hi, d, layers, inside: bool, below: bool, above: bool):
     return np.concatenate(parts), np.concatenate(tags)
 
 
-def sample_walls(kind: str, lower, upper, d: float, layers: int) -> np.ndarray:
+def sample_walls(kind: str, lower, upper, d: float, layers: int, periodic=()) -> np.ndarray:
     """Wall particle positions [m]: all six faces of a closed ``box``, or only the bottom
-    (-z) face of a ``floor``, which extends ``layers`` sheets past the domain's sides."""
+    (-z) face of a ``floor``, which extends ``layers`` sheets past the domain's sides, except
+    along the ``periodic`` axes (0, 1 for x, y), where it spans the domain's period exactly
+    and continues through the periodic faces as its own image."""
     if kind == "none":
         return np.zeros((0, 3))
     lower = np.asarray(lower, float)
     upper = np.asarray(upper, float)
     coords = []
     for ax in range(3):
-        if kind == "box" or ax < 2:
+        if ax in periodic:
+            coords.append(_axis_coords(lower[ax], upper[ax], d, layers, True, False, False))
+        elif kind == "box" or ax < 2:
             coords.append(_axis_coords(lower[ax], upper[ax], d, layers, True, True, True))
         else:  # floor: only the sheets below the bottom face
             coords.append(_axis_coords(lower[ax], upper[ax], d, layers, False, True, False))
@@ -74,13 +78,24 @@ def sample_walls(kind: str, lower, upper, d: float, layers: int) -> np.ndarray:
     return np.stack([gx[outside], gy[outside], gz[outside]], axis=1)
 
 
-def akinci_volumes(xb: np.ndarray, kid: int, H: float) -> np.ndarray:
-    """``V_b = 1 / sum_k W_bk`` over the wall particles (Akinci 2012 Eq. 4)."""
+def akinci_volumes(xb: np.ndarray, kid: int, H: float, box_lo=None, box_hi=None,
+                   periodic=()) -> np.ndarray:
+    """``V_b = 1 / sum_k W_bk`` over the wall particles (Akinci 2012 Eq. 4); with
+    ``periodic`` axes of the domain ``[box_lo, box_hi]``, the sums run over the walls'
+    images across its periodic faces too."""
     if len(xb) == 0:
         return np.zeros(0)
-    cl = CellList.around(xb, H)
+    if periodic:
+        from ..neighbors.periodic import PeriodicCellList
+
+        cl = PeriodicCellList(xb.min(axis=0) - H, xb.max(axis=0) + H, H, box_lo, box_hi,
+                              periodic)
+        box = period_box(box_lo, box_hi, periodic)
+    else:
+        cl = CellList.around(xb, H)
+        box = NO_PERIOD
     start, index = cl.build(xb, 0)
-    return _volumes(xb, start, index, kid, H)
+    return _volumes(xb, start, index, kid, H, box)
 
 
 @njit(cache=True, inline="always")
@@ -96,14 +111,15 @@ def neighbour_velocity(j, nb, v):
 
 
 @njit(cache=True, parallel=True)
-def _volumes(xb, start, index, kid, H):
+def _volumes(xb, start, index, kid, H, box):
     out = np.empty(xb.shape[0])
     for i in prange(xb.shape[0]):
         s = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            s += w(kid, math.sqrt((xb[i, 0] - xb[j, 0]) ** 2 + (xb[i, 1] - xb[j, 1]) ** 2
-                                  + (xb[i, 2] - xb[j, 2]) ** 2), H)
+            ex, ey, ez = minimum_image(xb[i, 0] - xb[j, 0], xb[i, 1] - xb[j, 1],
+                                       xb[i, 2] - xb[j, 2], box)
+            s += w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
         out[i] = 1.0 / s
     return out
 

@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, w
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, minimum_image, w
 from ..neighbors.cell_list import row_blocks
 from .effect import Effect, Pass
 
@@ -28,19 +28,20 @@ DENSITY_MODELS = {"number_density": NUMBER_DENSITY, "standard": STANDARD}
 
 
 def compute_density(model, kid, H, nb, x, mass, rest_density, volume, start, index, density,
-                    blocks=None):
+                    blocks=None, box=NO_PERIOD):
     """Density of every moving particle ``i >= nb``; updates ``volume[i] = m_i / rho_i``.
     ``blocks``: the rows per thread (``neighbors.row_blocks(start)``, made here if not
-    given); the results do not depend on them."""
+    given); the results do not depend on them. ``box``: the domain's periods
+    (``kernels.period_box``; default: no axis wraps)."""
     if blocks is None:
         blocks = row_blocks(start)
     _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index, blocks,
-                  density)
+                  density, box)
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index, blocks,
-                  density):
+                  density, box):
     standard = model != NUMBER_DENSITY
     for blk in prange(blocks.shape[0] - 1):
         for q in range(blocks[blk], blocks[blk + 1]):
@@ -55,6 +56,7 @@ def _density_rows(model, kid, H, nb, x, mass, rest_density, volume, start, index
                 ex = xi - x[j, 0]
                 ey = yi - x[j, 1]
                 ez = zi - x[j, 2]
+                ex, ey, ez = minimum_image(ex, ey, ez, box)
                 wij = w(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
                 # selects on loads made for every pair, not branches: the loop then vectorizes
                 # (SIMD gathers, kernels.PAIR_FASTMATH); every j is a valid index
@@ -82,7 +84,7 @@ class Density(Pass):
         s = ctx.state
         compute_density(self.model, ctx.kernels.value, ctx.H, s.n_boundary, s.x, s.mass,
                         s.rest_density, s.volume, ctx.start, ctx.index, s.density,
-                        ctx.blocks)
+                        ctx.blocks, ctx.box)
 
 
 EFFECT = Effect(

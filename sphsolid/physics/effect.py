@@ -12,8 +12,8 @@ SPlisHSPlasH's one-line registrations (``NonPressureForceRegistration.cpp``) and
 Passes talk to each other only through the state and the context: the neighbour pass
 sets ``start``/``index``/``blocks``, the time-step pass sets ``dt``, the simulation keeps
 the clock (``t``, ``t_next_frame``, ``steps``). Work arrays of one pass stay on the pass.
-The set-up fields (:data:`SETUP_FIELDS`: the state, kernels, H, h, the time-step rule and
-the cell list) are there for every pass; an effect declares the other context fields it
+The set-up fields (:data:`SETUP_FIELDS`: the state, kernels, H, h, the time-step rule, the
+cell list and the domain's periods) are there for every pass; an effect declares the other context fields it
 reads and those it writes.
 """
 from __future__ import annotations
@@ -45,6 +45,10 @@ class StepContext:
     h: float                     # smoothing length H / 2 [m]
     rule: object                 # scene.simulation.time_step (limits, CFL factors)
     cells: object = None         # neighbors.CellList the neighbour pass builds from
+    # the domain's periods: [Lx, Ly, Lz, 1/Lx, 1/Ly, 1/Lz] [m, 1/m], 0 where an axis does
+    # not wrap, None where none wraps (kernels.period_box); the pair loops take the
+    # nearest image with it
+    box: Optional[np.ndarray] = None
     # the clock, kept by the simulation
     t: float = 0.0               # time at the start of the step [s]
     t_next_frame: float = 0.0    # the next frame's time: the step lands on it [s]
@@ -69,7 +73,7 @@ class StepContext:
 CONTEXT_FIELDS = tuple(f.name for f in fields(StepContext))
 
 #: The context's fields that are set once, at set-up: every pass may read them.
-SETUP_FIELDS = ("state", "kernels", "H", "h", "rule", "cells")
+SETUP_FIELDS = ("state", "kernels", "H", "h", "rule", "cells", "box")
 
 #: The context's fields the simulation keeps (the clock).
 CLOCK_FIELDS = ("t", "t_next_frame", "steps")

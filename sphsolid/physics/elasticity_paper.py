@@ -54,7 +54,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, grad_factor
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, grad_factor, minimum_image
 from .effect import Effect, Pass
 
 
@@ -130,9 +130,16 @@ class RestConfiguration:
                     self.Q[s] = M @ self.L[s]
 
 
+def deformation_gradient(x, rows, V0, start, index, G, L, F, box=NO_PERIOD):
+    """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s, with the
+    nearest image of x_j on the axes that wrap (``box``: ``kernels.period_box``; default:
+    no axis wraps): a solid carried across a periodic face keeps its shape."""
+    _deformation_gradient(x, rows, V0, start, index, G, L, F, box)
+
+
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def deformation_gradient(x, rows, V0, start, index, G, L, F):
-    """F_s = sum_j V0_j (x_j - x_s) (x) (L_s^T G_sj) for every solid row s.
+def _deformation_gradient(x, rows, V0, start, index, G, L, F, box):
+    """:func:`deformation_gradient`.
 
     The nine sums are scalars, not a 3x3 scratch array per row (an allocation each), so
     the pair loop vectorizes (``kernels.PAIR_FASTMATH``)."""
@@ -154,9 +161,10 @@ def deformation_gradient(x, rows, V0, start, index, G, L, F):
             t = np.uint32(index[k])  # unsigned: see kernels.py
             j = np.uint32(rows[t])
             v = V0[t]
-            dx = v * (x[j, 0] - xi)
-            dy = v * (x[j, 1] - yi)
-            dz = v * (x[j, 2] - zi)
+            ex, ey, ez = minimum_image(x[j, 0] - xi, x[j, 1] - yi, x[j, 2] - zi, box)
+            dx = v * ex
+            dy = v * ey
+            dz = v * ez
             g0 = G[k, 0]
             g1 = G[k, 1]
             g2 = G[k, 2]
@@ -304,7 +312,8 @@ class ElasticStress(Pass):
 
     def run(self, ctx):
         r = self.rest
-        deformation_gradient(ctx.state.x, r.particles, r.V0, r.start, r.index, r.G, r.L, self.F)
+        deformation_gradient(ctx.state.x, r.particles, r.V0, r.start, r.index, r.G, r.L, self.F,
+                             ctx.box)
         stvk_stress(self.F, r.Q, self.lam, self.mu, self.P, self.psi)
 
     def dt_limits(self, ctx, v_max, a_max):

@@ -24,8 +24,10 @@ from .effect import Effect, Pass, Unstable
 
 @njit(cache=True, parallel=True)
 def integrate(dt, nb, x, v, force, mass, kind, box_lo, box_hi, walled, escape, health,
-              clamped):
-    """``walled[a, s]`` (s = 0 lower, 1 upper) says whether axis a's face is a wall
+              clamped, box=None):
+    """``box``: the domain's periods (``kernels.period_box``): on an axis that wraps, a
+    particle that crosses a face comes back in through the opposite one, a whole period
+    away (that axis has no walls and no open faces). ``walled[a, s]`` (s = 0 lower, 1 upper) says whether axis a's face is a wall
     (particles beyond are clamped) or only the domain bound: a fluid particle beyond it
     has left (code 3, not clamped), a solid one is clamped (never counted as escape).
     ``escape`` is the wall thickness beyond which a particle has left through a wall.
@@ -40,6 +42,9 @@ def integrate(dt, nb, x, v, force, mass, kind, box_lo, box_hi, walled, escape, h
         for a in range(3):
             v[i, a] += dt * force[i, a] * inv_m
             x[i, a] += dt * v[i, a]
+            if box is not None:  # pruned by Numba where nothing wraps (box None)
+                if box[a] > 0.0:
+                    x[i, a] -= box[a] * np.floor((x[i, a] - box_lo[a]) * box[3 + a])
             if not (math.isfinite(x[i, a]) and math.isfinite(v[i, a])):
                 code = 1
         if code == 0 and kind[i] == 0:  # fluid: out through a face that is not a wall
@@ -146,7 +151,7 @@ class Integrate(Pass):
             self.health = np.zeros(m, dtype=np.int8)
             self.clamped = np.zeros(m, dtype=np.int8)
         integrate(ctx.dt, s.n_boundary, s.x, s.v, s.force, s.mass, s.kind, self.box_lo,
-                  self.box_hi, self.walled, self.escape, self.health, self.clamped)
+                  self.box_hi, self.walled, self.escape, self.health, self.clamped, ctx.box)
         ctx.leaving = self.none
         if self.health.any():
             bad = np.nonzero(self.health)[0]

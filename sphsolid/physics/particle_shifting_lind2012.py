@@ -67,12 +67,12 @@ import math
 
 from numba import njit, prange
 
-from ..kernels import grad_factor, w
+from ..kernels import NO_PERIOD, grad_factor, minimum_image, w
 from .effect import Buffers, Effect, Pass
 
 
 @njit(cache=True, parallel=True)
-def concentration_gradient(kid, H, nb, x, volume, start, index, out):
+def _concentration_gradient(kid, H, nb, x, volume, start, index, out, box):
     """``out[i] = sum_j V_j grad_i W_ij`` for moving i (it points toward the neighbours)."""
     n = x.shape[0]
     for q in prange(n - nb):
@@ -87,6 +87,7 @@ def concentration_gradient(kid, H, nb, x, volume, start, index, out):
             ex = x[i, 0] - x[j, 0]
             ey = x[i, 1] - x[j, 1]
             ez = x[i, 2] - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j]
             gx += g * ex
             gy += g * ey
@@ -96,9 +97,15 @@ def concentration_gradient(kid, H, nb, x, volume, start, index, out):
         out[i, 2] = gz
 
 
+def concentration_gradient(kid, H, nb, x, volume, start, index, out, box=NO_PERIOD):
+    """The concentration gradient of every moving particle, into ``out``. ``box``: the
+    domain's periods (``kernels.period_box``; default: no axis wraps)."""
+    _concentration_gradient(kid, H, nb, x, volume, start, index, out, box)
+
+
 @njit(cache=True, parallel=True)
-def shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, volume, kind,
-                        grad_c, start, index, dr):
+def _shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, volume, kind,
+                         grad_c, start, index, dr, box):
     """``dr[i]``: the shift of every moving particle (0 for solids), from ``grad_c``."""
     n = x.shape[0]
     D = coefficient * h * h
@@ -121,6 +128,7 @@ def shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, vo
             ex = x[i, 0] - x[j, 0]
             ey = x[i, 1] - x[j, 1]
             ez = x[i, 2] - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             wv = w(vkid, math.sqrt(ex * ex + ey * ey + ez * ez), H) * volume[j]
             gx = grad_c[j, 0]
             gy = grad_c[j, 1]
@@ -155,6 +163,14 @@ def shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, vo
         dr[i, 2] = dz
 
 
+def shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, volume, kind,
+                        grad_c, start, index, dr, box=NO_PERIOD):
+    """The shift of every moving particle, into its output. ``box``: the domain's
+    periods (``kernels.period_box``; default: no axis wraps)."""
+    _shift_displacements(vkid, H, h, coefficient, threshold, max_shift, nb, x, volume, kind,
+                         grad_c, start, index, dr, box)
+
+
 @njit(cache=True, parallel=True)
 def apply_shift(nb, x, dr):
     n = x.shape[0]
@@ -182,10 +198,10 @@ class ParticleShifting(Pass):
         b = self.buf.views(s)
         # the neighbour lists of this step: positions moved by v dt since, << H
         concentration_gradient(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.volume,
-                               ctx.start, ctx.index, b.grad_c)
+                               ctx.start, ctx.index, b.grad_c, box=ctx.box)
         shift_displacements(ctx.kernels.value, ctx.H, ctx.h, self.coefficient, self.threshold,
                             self.max_shift, s.n_boundary, s.x, s.volume, s.kind, b.grad_c,
-                            ctx.start, ctx.index, b.dr)
+                            ctx.start, ctx.index, b.dr, box=ctx.box)
         apply_shift(s.n_boundary, s.x, b.dr)
 
 

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import _R_EPS, PAIR_FASTMATH, dw
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, _R_EPS, dw, minimum_image
 from ..neighbors.cell_list import row_blocks
 from .artificial_viscosity_monaghan1992 import ArtificialViscosity
 from .boundary_akinci2012 import neighbour_velocity
@@ -28,19 +28,21 @@ from .pressure_wcsph import PressureForce
 
 
 def pressure_and_viscosity_force(kid, H, alpha, c, nb, x, v, mass, density, rest_density,
-                                 volume, pressure, start, index, force, blocks=None):
+                                 volume, pressure, start, index, force, blocks=None,
+                                 box=NO_PERIOD):
     """Adds both forces of every moving particle ``i >= nb`` to ``force``. ``blocks``: the
     rows per thread (``neighbors.row_blocks(start)``, made here if not given); the results
-    do not depend on them."""
+    do not depend on them. ``box``: the domain's periods (``kernels.period_box``; default:
+    no axis wraps)."""
     if blocks is None:
         blocks = row_blocks(start)
     _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume, pressure,
-                start, index, blocks, force)
+                start, index, blocks, force, box)
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
 def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume, pressure,
-                start, index, blocks, force):
+                start, index, blocks, force, box):
     h = 0.5 * H
     eps = 0.01 * h * h
     nu0 = 2.0 * alpha * h * c
@@ -69,6 +71,7 @@ def _fused_rows(kid, H, alpha, c, nb, x, v, mass, density, rest_density, volume,
                 ex = xi - x[j, 0]
                 ey = yi - x[j, 1]
                 ez = zi - x[j, 2]
+                ex, ey, ez = minimum_image(ex, ey, ez, box)
                 r2 = ex * ex + ey * ey + ez * ez
                 # the pair terms of pressure_pair, approach and viscosity_pair, and
                 # kernels.grad_factor, written out here with each neighbour field loaded once
@@ -129,7 +132,7 @@ class PressureAndArtificialViscosity(Pass):
         pressure_and_viscosity_force(ctx.kernels.gradient, ctx.H, self.av.alpha, self.av.c,
                                      s.n_boundary, s.x, s.v, s.mass, s.density,
                                      s.rest_density, s.volume, s.pressure, ctx.start,
-                                     ctx.index, s.force, ctx.blocks)
+                                     ctx.index, s.force, ctx.blocks, box=ctx.box)
 
     def dt_limits(self, ctx, v_max, a_max):
         return (tuple(self.pressure.dt_limits(ctx, v_max, a_max))

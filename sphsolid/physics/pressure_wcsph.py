@@ -62,7 +62,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, grad_factor
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, grad_factor, minimum_image
 from .effect import Effect, Pass
 
 LINEAR = 0
@@ -106,7 +106,7 @@ def pressure_pair(j, nb, pi, volume, pressure):
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
+def _pressure_force(kid, H, nb, x, volume, pressure, start, index, force, box):
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q
@@ -122,6 +122,7 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
             s = pressure_pair(j, nb, pi, volume, pressure)
             fx += s * g * ex
@@ -133,9 +134,15 @@ def pressure_force(kid, H, nb, x, volume, pressure, start, index, force):
         force[i, 2] -= vi * fz
 
 
+def pressure_force(kid, H, nb, x, volume, pressure, start, index, force, box=NO_PERIOD):
+    """Adds the pressure force of every moving particle to ``force``. ``box``: the
+    domain's periods (``kernels.period_box``; default: no axis wraps)."""
+    _pressure_force(kid, H, nb, x, volume, pressure, start, index, force, box)
+
+
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_density, kind,
-                                    start, index, force):
+def _pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_density, kind,
+                                     start, index, force, box):
     """Eq. (6) with the density-weighted pair pressure between two fluids of different rest
     density (module docstring); every other pair as :func:`pressure_force`."""
     n = x.shape[0]
@@ -155,6 +162,7 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             g = grad_factor(kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
             rhoj = rest_density[j]
             pj = pressure[j]
@@ -183,11 +191,19 @@ def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_densit
         force[i, 2] -= vi * fz
 
 
+def pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_density, kind,
+                                    start, index, force, box=NO_PERIOD):
+    """Adds the density-weighted pressure force of every moving particle to ``force``.
+    ``box``: the domain's periods (``kernels.period_box``; default: no axis wraps)."""
+    _pressure_force_density_weighted(kid, H, nb, x, volume, pressure, rest_density, kind,
+                                     start, index, force, box)
+
+
 class EquationOfState(Pass):
     name = "eos"
 
     def __init__(self, eos: str, c: float, gamma: float, clamp: bool,
-                 stiffness_density: float = 0.0):
+             stiffness_density: float = 0.0):
         self.eos = EOS_MODELS[eos]
         self.c2 = c * c
         self.gamma = float(gamma)
@@ -209,7 +225,7 @@ class PressureForce(Pass):
     def run(self, ctx):
         s = ctx.state
         pressure_force(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.volume, s.pressure,
-                       ctx.start, ctx.index, s.force)
+                       ctx.start, ctx.index, s.force, box=ctx.box)
 
     def dt_limits(self, ctx, v_max, a_max):
         # the graphics form of this limit also divides by c (1 + 0.6 alpha): left out, as
@@ -230,7 +246,7 @@ class PressureForceDensityWeighted(PressureForce):
         s = ctx.state
         pressure_force_density_weighted(ctx.kernels.gradient, ctx.H, s.n_boundary, s.x,
                                         s.volume, s.pressure, s.rest_density, s.kind,
-                                        ctx.start, ctx.index, s.force)
+                                        ctx.start, ctx.index, s.force, box=ctx.box)
 
 
 def build(scene, asm, earlier):

@@ -29,7 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..kernels import PAIR_FASTMATH, laplacian
+from ..kernels import NO_PERIOD, PAIR_FASTMATH, laplacian, minimum_image
 from .boundary_akinci2012 import neighbour_velocity
 from .effect import Effect, Pass
 
@@ -47,7 +47,8 @@ def max_effective_viscosity(rest_density, mu) -> float:
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
-def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, index, force):
+def _viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, index, force,
+                     box):
     n = x.shape[0]
     for q in prange(n - nb):
         i = nb + q
@@ -68,6 +69,7 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
             ex = xi - x[j, 0]
             ey = yi - x[j, 1]
             ez = zi - x[j, 2]
+            ex, ey, ez = minimum_image(ex, ey, ez, box)
             lap = laplacian(lap_kid, grad_kid, math.sqrt(ex * ex + ey * ey + ez * ez), H)
             muj = viscosity[j]
             muj = mui if j < nb else muj  # wall: mu_b = mu_i, at rest
@@ -82,6 +84,14 @@ def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, in
         force[i, 2] += vi * fz
 
 
+def viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, index, force,
+                    box=NO_PERIOD):
+    """Adds the viscous force of every moving particle to ``force``. ``box``: the
+    domain's periods (``kernels.period_box``; default: no axis wraps)."""
+    _viscosity_force(lap_kid, grad_kid, H, nb, x, v, volume, viscosity, start, index, force,
+                     box)
+
+
 class Viscosity(Pass):
     name = "viscosity"
 
@@ -91,7 +101,8 @@ class Viscosity(Pass):
     def run(self, ctx):
         s = ctx.state
         viscosity_force(ctx.kernels.laplacian, ctx.kernels.gradient, ctx.H, s.n_boundary, s.x,
-                        s.v, s.volume, s.viscosity, ctx.start, ctx.index, s.force)
+                        s.v, s.volume, s.viscosity, ctx.start, ctx.index, s.force,
+                        box=ctx.box)
 
     def dt_limits(self, ctx, v_max, a_max):
         # nu_max: the largest effective kinematic viscosity (mu_a + mu_b) / (2 rho_a) of

@@ -236,6 +236,7 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
     if min(u - l for l, u in zip(c.lower, c.upper)) < 2 * d:
         raise SceneError(file, "container", f"the container is thinner than two particle "
                                             f"spacings ({2 * d} m)")
+    _check_periodic(file, scene)
     bodies = []
     for i, b in enumerate(scene.bodies):
         here = f"bodies[{i}]"
@@ -389,6 +390,56 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
     if ts.min >= ts.max:
         raise SceneError(file, "simulation.time_step.min", "must be below time_step.max")
     return dataclasses.replace(scene, bodies=tuple(bodies))
+
+
+def _check_periodic(file, scene) -> None:
+    """A periodic axis must be one along which nothing else bounds the domain, and its
+    length must continue the particle lattice through the faces (neighbors/periodic.py)."""
+    c = scene.container
+    key = "container.periodic"
+    for a in c.periodic:
+        if a not in ("x", "y", "z"):
+            close = difflib.get_close_matches(a, ["x", "y", "z"], n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(file, key, f"{a!r} is not an axis: use \"x\", \"y\" or \"z\"{hint}")
+    if len(set(c.periodic)) != len(c.periodic):
+        raise SceneError(file, key, f"an axis is listed twice in {list(c.periodic)}")
+    if not c.periodic:
+        return
+    if c.type == "box":
+        raise SceneError(file, key, "a box has walls on every face, so no axis of it can "
+                                    "wrap around: use container.type = \"floor\" (a floor "
+                                    "under x and y) or \"none\"")
+    if c.type == "floor" and "z" in c.periodic:
+        raise SceneError(file, key, "z is the floor's axis: a floor container can wrap "
+                                    "around on x and y only")
+    if scene.emitters:
+        raise SceneError(file, key, "a periodic domain cannot have emitters (emitters[0]): "
+                                    "they would fill it without end")
+    if scene.physics.surface_tension is not None:
+        raise SceneError(file, key, "surface tension does not work in a periodic domain "
+                                    "yet: remove [physics.surface_tension] or the periodic "
+                                    "axes")
+    d = scene.simulation.particle_spacing
+    H = scene.simulation.support_ratio * d
+    g = scene.simulation.gravity
+    for a in c.periodic:
+        k = "xyz".index(a)
+        L = c.upper[k] - c.lower[k]
+        cells = L / d
+        if abs(cells - round(cells)) > 1e-6 * max(1.0, cells):
+            raise SceneError(file, "container.upper",
+                             f"the container's length along periodic axis {a}, {L:.6g} m, "
+                             f"is not a whole number of particle spacings ({cells:.6g} d): "
+                             f"the lattice would not continue through its faces")
+        if L <= 2.0 * H:
+            raise SceneError(file, "container.upper",
+                             f"the container's length along periodic axis {a}, {L:.6g} m, "
+                             f"must exceed twice the support radius H = {H:.6g} m")
+        if g[k] != 0.0 and c.type == "none":
+            raise SceneError(file, "simulation.gravity",
+                             f"gravity along periodic axis {a} of a container without "
+                             f"walls accelerates everything in it without end")
 
 
 def load_scene(path, overrides: list[str] | tuple = ()) -> Scene:

@@ -184,6 +184,13 @@ class Container:
     lower: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="inner lower corner")
     upper: Vec3 = param((1.0, 1.0, 1.0), unit="m", doc="inner upper corner")
     layers: int = param(2, doc="layers of Akinci boundary particles", lo=1, hi=4)
+    periodic: Tuple[str, ...] = param(
+        default_factory=tuple,
+        doc="axes on which the domain wraps around, of \"x\", \"y\", \"z\": a particle "
+            "that leaves through one face comes back through the opposite one, and "
+            "particles near one face see those near the other. Not along a wall (any "
+            "axis of a box, z of a floor); not with emitters or surface tension; the "
+            "length along it a whole number of particle spacings, over 2 H")
 
 
 # --------------------------------------------------------------------------- physics

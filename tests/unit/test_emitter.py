@@ -8,7 +8,7 @@ import numpy as np
 
 from sphsolid.assemble import assemble
 from sphsolid.physics.density import _density_rows
-from sphsolid.physics.pressure_wcsph import pressure_force
+from sphsolid.physics.pressure_wcsph import _pressure_force
 from sphsolid.scene import load_scene
 from sphsolid.simulation import Simulation
 
@@ -24,7 +24,7 @@ def test_emitter_rate_budget_and_no_recompilation():
     s = sim.state
     n0 = s.n
     sim.advance_to(0.05)
-    signatures = (len(_density_rows.signatures), len(pressure_force.signatures))
+    signatures = (len(_density_rows.signatures), len(_pressure_force.signatures))
     counts = []
     for k in range(2, 21):
         sim.advance_to(0.05 * k)
@@ -40,6 +40,6 @@ def test_emitter_rate_budget_and_no_recompilation():
     jet = s.body[s.moving] == 1
     assert jet.sum() + sim.outflow_count == em.emitted
     # growing the particle storage never recompiled a pass (same array types)
-    assert (len(_density_rows.signatures), len(pressure_force.signatures)) == signatures
+    assert (len(_density_rows.signatures), len(_pressure_force.signatures)) == signatures
     assert s.capacity >= s.n
     assert np.all(np.isfinite(s.x[s.moving]))
