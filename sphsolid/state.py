@@ -15,6 +15,8 @@ Attributes per particle, SI units:
 ``density``     kg/m^3     rho_i
 ``pressure``    Pa         P_i
 ``viscosity``   Pa s       dynamic viscosity mu_i of its material
+``shift_v``     m/s        transport velocity less velocity, v~ - v (Adami et al. 2013;
+                           0 unless ``[physics.transport_velocity]`` is on)
 ``id``          1          stable id of a moving particle: how many moving particles
                            existed before it was made (walls: -1); frames list it
 ==============  =========  ====================================================
@@ -60,6 +62,7 @@ FIELDS = {
     "density": (FLOAT, ()),
     "pressure": (FLOAT, ()),
     "viscosity": (FLOAT, ()),
+    "shift_v": (FLOAT, (3,)),
     "id": (np.int32, ()),
 }
 

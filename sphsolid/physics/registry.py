@@ -13,7 +13,7 @@ from .. import emitter
 from . import (artificial_viscosity_monaghan1992, body_force, density, elasticity_paper, hold,
                integrator, neighbor_search, particle_shifting_lind2012, pressure_av_fused,
                pressure_wcsph, surface_tension_mueller2003, surface_tension_paper,
-               viscosity_paper)
+               transport_velocity_adami2013, viscosity_paper)
 
 EFFECTS = (
     emitter.EFFECT,                      # emit: nozzles append their layers
@@ -26,6 +26,7 @@ EFFECTS = (
     surface_tension_paper.EFFECT,        # forces
     surface_tension_mueller2003.EFFECT,  # forces
     elasticity_paper.EFFECT,             # forces
+    transport_velocity_adami2013.EFFECT,  # forces (its A term), after_integrate (the move)
     integrator.EFFECT,                   # time_step, integrate
     particle_shifting_lind2012.EFFECT,   # after_integrate
     hold.EFFECT,                         # after_integrate

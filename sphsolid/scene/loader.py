@@ -237,6 +237,11 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         raise SceneError(file, "container", f"the container is thinner than two particle "
                                             f"spacings ({2 * d} m)")
     _check_periodic(file, scene)
+    if scene.physics.transport_velocity is not None and scene.physics.particle_shifting is not None:
+        # both move the particles away from crowded places, each by its own law
+        raise SceneError(file, "physics.transport_velocity",
+                         "the transport velocity and [physics.particle_shifting] both keep "
+                         "the particles ordered: use one of them")
     bodies = []
     for i, b in enumerate(scene.bodies):
         here = f"bodies[{i}]"

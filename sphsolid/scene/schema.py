@@ -308,6 +308,20 @@ class ParticleShifting:
 
 
 @dataclass(frozen=True)
+class TransportVelocity:
+    """Transport-velocity formulation, Adami, Hu & Adams 2013
+    (physics/transport_velocity_adami2013.py): a low-dissipation option, not in the paper,
+    for flows without a free surface."""
+
+    model: str = param("adami2013", doc="particles move with v + dt a_b, a_b the push of "
+                                        "a background pressure; its momentum is added",
+                       choices=("adami2013",))
+    background_pressure: Optional[float] = param(
+        None, unit="Pa", doc="p_b; default rho0 c^2 of the densest fluid (Adami et al.'s "
+                             "choice)", lo=0.0, lo_open=True)
+
+
+@dataclass(frozen=True)
 class Physics:
     pressure: Optional[Pressure] = param(None, doc="[physics.pressure]: WCSPH pressure")
     viscosity: Optional[Viscosity] = param(None, doc="[physics.viscosity]: Eq. (7)")
@@ -318,6 +332,8 @@ class Physics:
         None, doc="[physics.surface_tension]: Eqs. (8)-(12)")
     particle_shifting: Optional[ParticleShifting] = param(
         None, doc="[physics.particle_shifting]: Lind et al. 2012 (not in the paper)")
+    transport_velocity: Optional[TransportVelocity] = param(
+        None, doc="[physics.transport_velocity]: Adami et al. 2013 (not in the paper)")
 
 
 @dataclass(frozen=True)
