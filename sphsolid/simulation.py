@@ -168,6 +168,8 @@ class Simulation:
             else:
                 self._called.add(p.name)
                 self.first_call_timers[p.name] += time.perf_counter() - t0
+        if self.asm.periodic:
+            self.wrap_periodic()
         if ctx.leaving is not None and len(ctx.leaving):
             self.remove_outflow(ctx.leaving)
         if ctx.dt_limit == "frame":
@@ -216,6 +218,19 @@ class Simulation:
         if np.all(perm[1:] > perm[:-1]):
             return  # already in cell order
         s.permute(slots, slots[perm])
+
+    def wrap_periodic(self) -> None:
+        """Bring the moving particles that a pass after the integration (a shift) moved
+        across a periodic face back in through the opposite one: the integrator wraps its
+        own moves, and every position is in the domain at the end of a step."""
+        s = self.state
+        x = s.x[s.moving]
+        lo, hi = self.box_lo, self.box_hi
+        for a in self.asm.periodic:
+            L = hi[a] - lo[a]
+            out = (x[:, a] < lo[a]) | (x[:, a] >= hi[a])
+            if out.any():
+                x[out, a] = lo[a] + np.mod(x[out, a] - lo[a], L)
 
     def remove_outflow(self, slots) -> None:
         """Remove the fluid particles at storage ``slots``, which left the domain through

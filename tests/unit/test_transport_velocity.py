@@ -103,6 +103,8 @@ def test_momentum_is_conserved(scene):
     assert np.abs(s.shift_v[m]).max() > 0.0  # it did act: the flow disorders the lattice
     p1 = (s.mass[m][:, None] * s.v[m]).sum(axis=0)
     assert np.abs(p1 - p0).max() < 1e-12 * scale
+    # the shift after the integration never leaves a particle outside the period
+    assert np.all((s.x[m] >= 0.0) & (s.x[m] < np.array([0.24, 0.24, 0.2])))
 
 
 def test_it_cannot_be_combined_with_particle_shifting(scene):
