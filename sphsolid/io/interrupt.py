@@ -47,9 +47,13 @@ def _unraisable(info) -> None:
     C (llvmlite's object-cache callback while Numba compiles or loads its cache), is
     latched already and raised again at the next :func:`check`; Python's "Exception
     ignored ... Traceback ... KeyboardInterrupt" on stderr is not shown for it, so that
-    a stop during start-up ends in one line (test_stopped_during_start_up). Anything
-    else goes to Python's own hook."""
-    if isinstance(info.exc_value, KeyboardInterrupt) and _caught:
+    a stop during start-up ends in one line (test_stopped_during_start_up). A stop that
+    lands while such a library builds an object leaves it half made, and its finalizer
+    then fails as it is collected (llvmlite's ``ObjectRef.__del__``: "no attribute
+    '_as_parameter_'"): once a stop is latched, a finalizer's error is not shown either.
+    Anything else goes to Python's own hook."""
+    if _caught and (isinstance(info.exc_value, KeyboardInterrupt)
+                    or getattr(info.object, "__name__", "") == "__del__"):
         return
     sys.__unraisablehook__(info)
 

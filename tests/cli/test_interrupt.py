@@ -99,6 +99,23 @@ def test_a_stop_inside_a_callback_from_c_is_latched_quietly(capsys, monkeypatch)
     assert "Traceback" not in err and "Exception ignored" not in err, err
 
 
+def test_a_half_made_object_s_finalizer_is_quiet_after_a_stop(capsys, monkeypatch):
+    """A stop that lands while a library builds an object (llvmlite, compiling) leaves it
+    half made, and its ``__del__`` fails when it is collected: after a stop that report is
+    dropped; without a stop it is Python's, as ever."""
+    class HalfMade:
+        def __del__(self):
+            del self._as_parameter_  # never set: AttributeError, as llvmlite's ObjectRef
+
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    with interrupt.handled():
+        HalfMade()  # collected at once: its finalizer fails, no stop latched
+        assert "AttributeError" in capsys.readouterr().err
+        interrupt._caught.append(signal.SIGTERM)  # as the handler does
+        HalfMade()
+        assert capsys.readouterr().err == ""
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_stopped_during_start_up(tmp_path, sig):
     """A signal during ``sphsolid run``'s start-up (duck_stream's, the duck mesh sampled,
