@@ -47,9 +47,11 @@ def potential_flow(ratio: float) -> float:
 
 
 def release(ratio=2.5, radius_d=6, d=0.01, filled=True, transport=True, end_time=None,
-            sample=0.005) -> dict:
+            sample=0.005, negative_pressure=None) -> dict:
     """One release: the sphere's mean velocity every ``sample`` s and a/g over its first
-    R/2 of travel after the ramp."""
+    R/2 of travel after the ramp. ``negative_pressure``: ``"clamp"`` or ``"allow"``
+    (default: signed with the transport velocity, the shipped clamp without), for the
+    control runs of docs/validation.md (Added mass by formulation)."""
     import tomli_w
 
     from sphsolid import api
@@ -67,6 +69,8 @@ def release(ratio=2.5, radius_d=6, d=0.01, filled=True, transport=True, end_time
     if transport:
         data["physics"]["transport_velocity"] = {}
         data["physics"]["pressure"]["negative_pressure"] = "allow"
+    if negative_pressure is not None:
+        data["physics"]["pressure"]["negative_pressure"] = negative_pressure
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "added_mass.toml"
         p.write_text(tomli_w.dumps(data), encoding="utf-8")
