@@ -10,9 +10,12 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from _bench import BENCH, bench_modules
 
 
+@pytest.mark.slow  # about a minute on 2 cores with a cold Numba cache (the surface-tension kernels)
 def test_quick_curvature_cases_measure_the_paper_model_near_one_over_r():
     (A,) = bench_modules("accuracy_cases")
     cases = [c for c in A.build_cases(quick=True) if c["study"] == "curvature"]
