@@ -60,6 +60,16 @@ def load_scene(path, set=()):
     return _load(path, list(set))
 
 
+def _scene_and_path(scene, set):
+    """(the scene, the file it came from or "") of a path with ``set`` overrides, or of a
+    scene already loaded (which takes no overrides)."""
+    if isinstance(scene, (str, Path)):
+        return load_scene(scene, set), scene
+    if set:
+        raise TypeError("set= applies to a scene path, not to a loaded scene")
+    return scene, ""
+
+
 def simulation(scene, set=(), *, checkpoint=None, fuse=True):
     """A :class:`~sphsolid.simulation.Simulation` of ``scene`` (a path, with ``set``
     overrides, or a scene from :func:`load_scene`), its bodies and walls sampled and its
@@ -89,12 +99,7 @@ def simulation(scene, set=(), *, checkpoint=None, fuse=True):
     from .assemble import assemble
     from .simulation import Simulation
 
-    path = ""
-    if isinstance(scene, (str, Path)):
-        path = scene
-        scene = load_scene(scene, set)
-    elif set:
-        raise TypeError("set= applies to a scene path, not to a loaded scene")
+    scene, path = _scene_and_path(scene, set)
     sim = Simulation(scene, assemble(scene, path), fuse=fuse)
     if checkpoint is None:
         sim.refresh_fields()
@@ -133,12 +138,7 @@ def estimate(scene, set=(), *, threads=None):
     from .estimate import first_time_step
     from .step import build_passes
 
-    path = ""
-    if isinstance(scene, (str, Path)):
-        path = scene
-        scene = load_scene(scene, set)
-    elif set:
-        raise TypeError("set= applies to a scene path, not to a loaded scene")
+    scene, path = _scene_and_path(scene, set)
     asm = assemble(scene, path)
     dt, _, _ = first_time_step(scene, asm, build_passes(scene, asm))
     return _estimate(scene, asm, dt, threads if threads is not None else scene.simulation.threads)
