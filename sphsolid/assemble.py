@@ -120,6 +120,20 @@ def _speed_of_sound(scene, fluid_tops: list[float], floor_level: float, up):
     return pr.speed_factor * v, f"{pr.speed_factor:g} x {v:.3g} m/s ({src})", v
 
 
+def walled_faces(container) -> np.ndarray:
+    """``walled[axis, side]`` (side 0 lower, 1 upper): which faces of the container are
+    walls. A box has six, a floor one (z lower), ``none`` none; a periodic axis has
+    neither walls nor open faces."""
+    walled = np.ones((3, 2), dtype=np.bool_)
+    if container.type == "floor":
+        walled[:] = False
+        walled[2, 0] = True
+    elif container.type == "none":
+        walled[:] = False
+    walled[["xyz".index(a) for a in container.periodic]] = False
+    return walled
+
+
 def _check_nozzles(file, emitters, lo, hi, d: float, positions) -> None:
     """Refuse a nozzle whose particles would start in a wall, leave the container or start
     inside a body. Every particle is checked, not only the nozzle's centre: a disc
@@ -140,8 +154,9 @@ def _check_nozzles(file, emitters, lo, hi, d: float, positions) -> None:
     bodies = np.concatenate(positions) if positions else np.zeros((0, 3))
     for k, em in enumerate(emitters):
         here = f"emitters[{k}]"
-        for pts, what in ((em.disc, "its disc"), (em.disc + d * em.direction,
-                                                  "the layer one spacing ahead of its disc")):
+        checks = [(em.disc, "its disc"), (em.disc + d * em.direction,
+                                          "the layer one spacing ahead of its disc")]
+        for pts, what in checks:
             low = pts < inner_lo
             high = pts > inner_hi
             if low.any() or high.any():
@@ -331,7 +346,8 @@ def assemble(scene, file="") -> Assembly:
         raise SceneError(file, f"materials[{k}].youngs_modulus",
                          "the elastic wave speed sqrt((lambda + 2 mu) / rho) is not finite: "
                          "the Young's modulus is too large for the density")
-    emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0)
+    emitters = [Emitter(e, len(scene.bodies) + k, materials[e.material], d, delta0,
+                        scene.simulation.gravity, scene.simulation.gravity_ramp, H)
                 for k, e in enumerate(scene.emitters)]
     _check_nozzles(file, emitters, lo, hi, d, positions)
     for e in scene.emitters:  # emitted fluid is stepped with its own viscosity too, so an
@@ -342,13 +358,7 @@ def assemble(scene, file="") -> Assembly:
     nu_max = max_effective_viscosity([m.density for m in present.values()],
                                      [m.density * m.kinematic_viscosity
                                       for m in present.values()])
-    walled = np.ones((3, 2), dtype=np.bool_)
-    if c.type == "floor":
-        walled[:] = False
-        walled[2, 0] = True
-    elif c.type == "none":
-        walled[:] = False
-    walled[list(periodic)] = False  # a periodic axis has neither walls nor open faces
+    walled = walled_faces(c)
     margin = (c.layers + 1) * d
     return Assembly(state=state, kernels=kernels, d=d, H=H, h=0.5 * H, delta0=delta0, c=cs,
                     c_source=src, expected_max_speed=vexp, nu_max=nu_max,

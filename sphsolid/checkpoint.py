@@ -10,7 +10,7 @@ equals "run to frame N, stop, resume, run to N+M" bit for bit:
 * the clock: ``t``, ``steps``, the last ``dt`` and its limit, the frame index and time;
 * the time-step statistics (min, max, sum, limited_by), the seconds per pass and those of
   the frame starts' renumbering;
-* each emitter's counters (``emitted_layers``, ``emitted``);
+* each emitter's count of particles emitted (``emitted``; whole layers follow from it);
 * the per-frame health records and the PVD frame times (``run.json``, ``particles.pvd``);
 * the fingerprint of the scene it belongs to, and a SHA-256 of all of the above.
 
@@ -234,9 +234,8 @@ def restore(sim, ck: dict, fp: str, times: list, path) -> int:
     if len(meta["emitters"]) != len(sim.asm.emitters):
         raise CheckpointError(f"{path}: the checkpoint has {len(meta['emitters'])} emitters, "
                               f"this scene {len(sim.asm.emitters)}")
-    for e, (layers, emitted) in zip(sim.asm.emitters, meta["emitters"]):
-        e.emitted_layers = int(layers)
-        e.emitted = int(emitted)
+    for e, (_, emitted) in zip(sim.asm.emitters, meta["emitters"]):
+        e.emitted = int(emitted)  # the layers count follows from it
     sim.t = t
     sim.t_next_frame = t
     sim.steps = int(meta["steps"])

@@ -360,7 +360,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--markdown", action="store_true",
                    help="as Markdown tables, one per scene table (docs/scenes.md)")
     k.set_defaults(func=cmd_keys)
-    from .surface import DEFAULT_GRID, DEFAULT_ISO  # plain numbers: no Numba import here
+    from .surface import (DEFAULT_GRID, DEFAULT_ISO, DEFAULT_NORMAL_SMOOTHING,  # plain numbers:
+                          DEFAULT_SMOOTHING)  # no Numba import here
 
     def frames_args(sp):
         sp.add_argument("out", help="output folder of a run (sphsolid run ... --out OUT), or "
@@ -373,6 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="redo frames already done (default: skip them, so a stopped "
                              "job resumes)")
         sp.add_argument("--quiet", action="store_true", help="no progress lines")
+        sp.add_argument("--scheduler", metavar="ADDRESS",
+                        help="send the frames to the Dask cluster at ADDRESS (e.g. "
+                             "tcp://host:8786) instead of local processes; its workers need "
+                             "sphsolid and the run's folder at the same path")
 
     m = sub.add_parser("mesh", help="surface meshes per frame: OUT/meshes/<name>_NNNNN."
                                     "{ply,obj,inc}")
@@ -385,6 +390,12 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--solids", choices=("skin", "field"), default="skin",
                    help="solids built from a mesh file: skin = their own mesh carried by "
                         "the particles (default), field = colour-field iso-surface")
+    m.add_argument("--smoothing", type=_count(0), default=DEFAULT_SMOOTHING, metavar="N",
+                   help="feature-weighted Laplacian smoothing iterations of the fluid "
+                        f"surfaces (default {DEFAULT_SMOOTHING}; 0: raw marching cubes)")
+    m.add_argument("--normal-smoothing", type=_count(0), default=DEFAULT_NORMAL_SMOOTHING,
+                   metavar="N", help="smoothing iterations of the fluid surfaces' normals "
+                                     f"(default {DEFAULT_NORMAL_SMOOTHING})")
     m.set_defaults(func=cmd_mesh)
     rd = sub.add_parser("render", help="POV-Ray pictures per frame: OUT/render/frame_NNNNN.png")
     frames_args(rd)

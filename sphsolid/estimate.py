@@ -60,17 +60,14 @@ def first_time_step(scene, asm, passes):
 
 def particle_steps(scene, asm, dt: float) -> tuple[float, int]:
     """(moving particle-steps, steps) of the run at the time step ``dt``: its moving
-    particles averaged over the run, with each emitter's layers added when they are due
+    particles averaged over the run, with each emitter's particles added when they are due
     and its budget as the cap."""
     end = scene.simulation.end_time
     steps = max(1, math.ceil(end / dt))
     t = (np.arange(400) + 0.5) * end / 400
     n = np.full(t.shape, float(asm.state.n - asm.state.n_boundary))
     for e in asm.emitters:
-        spec = e.spec
-        layers = np.floor((np.minimum(t, spec.stop) - spec.start) / e.period) + 1.0
-        due = np.minimum(spec.max_particles, len(e.disc) * np.maximum(layers, 0.0))
-        n += np.where(t >= spec.start, due, 0.0)
+        n += e.expected(t)
     return float(n.mean()) * steps, steps
 
 

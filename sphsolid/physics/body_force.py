@@ -32,6 +32,14 @@ def reset_to_weight(nb, mass, g, force):
         force[i, 2] = m * g2
 
 
+def ramped(g0: np.ndarray, ramp: float, t: float) -> np.ndarray:
+    """g(t): ``g0`` ramped up over ``ramp`` seconds (none when ramp = 0) [m/s^2]."""
+    if ramp > 0.0 and t < ramp:
+        # PySPH hydrostatic_tank damping ramp (docs/physics.md (Time step))
+        return g0 * 0.5 * (math.sin((-0.5 + t / ramp) * math.pi) + 1.0)
+    return g0
+
+
 class BodyForce(Pass):
     """Resets the force accumulator to ``m g(t)``; g(t) ramps up over ``ramp`` seconds."""
 
@@ -42,10 +50,7 @@ class BodyForce(Pass):
         self.ramp = float(ramp)
 
     def gravity(self, t: float) -> np.ndarray:
-        if self.ramp > 0.0 and t < self.ramp:
-            # PySPH hydrostatic_tank damping ramp (docs/physics.md (Time step))
-            return self.g0 * 0.5 * (math.sin((-0.5 + t / self.ramp) * math.pi) + 1.0)
-        return self.g0
+        return ramped(self.g0, self.ramp, t)
 
     def run(self, ctx):
         s = ctx.state

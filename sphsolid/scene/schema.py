@@ -166,6 +166,11 @@ class Emitter:
     direction: Vec3 = param((0.0, 0.0, -1.0), doc="direction of the jet (normalised)")
     start: float = param(0.0, unit="s", doc="time the jet opens", lo=0.0)
     stop: float = param(1e30, unit="s", doc="time the jet closes", lo=0.0)
+    pattern: str = param("staggered", choices=("staggered", "layers"),
+                         doc="staggered: each disc particle leaves at its own time, with "
+                             "the exact mass flux rho pi radius^2 speed and the inflow of "
+                             "a jet that gravity stretches; layers: whole disc layers one "
+                             "spacing apart at the set speed (docs/physics.md (Emitters))")
 
 
 SHAPE_KEYS = {"box": {"lower", "upper"}, "sphere": {"center", "radius"},

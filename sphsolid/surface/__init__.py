@@ -2,6 +2,8 @@
 
 * :mod:`.field`: colour-field iso-surfaces of particle sets (marching cubes), closed,
   outward wound, with outward vertex normals;
+* :mod:`.smoothing`: feature-weighted smoothing of those surfaces and their normals;
+* :mod:`.measure`: volume, pieces, sections and flatness of a mesh;
 * :mod:`.skin`: a mesh-built solid's own source mesh carried by its particles;
 * :mod:`.meshing`: the phases of a run (each fluid material, each solid body) and the
   per-frame files ``OUT/meshes/<name>_NNNNN.{ply,obj,inc}``;
@@ -18,3 +20,7 @@ to build its parser.
 DEFAULT_ISO = 0.6
 #: default marching-cubes grid spacing, in units of the particle spacing d (see .field)
 DEFAULT_GRID = 0.35
+#: default weighted Laplacian iterations of a fluid surface's vertices (see .smoothing)
+DEFAULT_SMOOTHING = 25
+#: default smoothing iterations of a fluid surface's normals (see .smoothing)
+DEFAULT_NORMAL_SMOOTHING = 10

@@ -34,6 +34,13 @@ def _jobs(args) -> int:
     return args.jobs if args.jobs and args.jobs > 0 else cores()
 
 
+def _where(args) -> str:
+    """Where the frames run, for the first progress line."""
+    if getattr(args, "scheduler", None):
+        return f"on the Dask cluster at {args.scheduler}"
+    return f"up to {_jobs(args)} jobs"
+
+
 def remove_stale_temporaries(folder) -> int:
     """Remove the hidden temporary files that a killed ``mesh`` or ``render`` worker left
     (:data:`~sphsolid.io.layout.DERIVED_TEMPORARY`): a worker stopped by SIGKILL cannot
@@ -101,17 +108,20 @@ def mesh_command(args) -> int:
         run = RunOutput(out)
         frames = run.select(args.frames)
         remove_stale_temporaries(run.mesh_dir())
-        settings = Settings(iso=args.iso, grid=args.grid, solids=args.solids)
+        settings = Settings(iso=args.iso, grid=args.grid, solids=args.solids,
+                            smoothing=args.smoothing, normal_smoothing=args.normal_smoothing)
         progress = FrameProgress("mesh", len(frames), quiet=args.quiet)
         progress.message(f"sphsolid mesh: {_frames(len(frames))} of {run.out} -> "
                          f"{run.mesh_dir()}: iso {settings.iso:g}, grid {settings.grid:g} d "
-                         f"= {settings.grid * run.d:.4g} m, solids from meshes: "
-                         f"{settings.solids}; up to {_jobs(args)} jobs")
+                         f"= {settings.grid * run.d:.4g} m, smoothing {settings.smoothing} "
+                         f"(normals {settings.normal_smoothing}), solids from meshes: "
+                         f"{settings.solids}; {_where(args)}")
         todo = [k for k in frames if args.force or not frame_is_meshed(run, k, settings)]
         for k in sorted(set(frames) - set(todo)):
             progress.frame_done(k, True)
-        results = run_frames(_mesh_one, todo, {"out": str(run.out), "settings": settings,
-                                               "force": args.force}, _jobs(args), progress)
+        results = run_frames(_mesh_one, todo, {"out": str(run.out.resolve()),
+                                               "settings": settings, "force": args.force},
+                             _jobs(args), progress, args.scheduler)
         made = sum(not r["skipped"] for r in results)
         progress.message(f"{made} frame{'s' * (made != 1)} meshed, {len(frames) - made} "
                          f"already meshed (--force remeshes them)")
@@ -138,16 +148,16 @@ def render_command(args) -> int:
         progress = FrameProgress("render", len(frames), quiet=args.quiet)
         progress.message(f"sphsolid render: {_frames(len(frames))} of {run.out} -> "
                          f"{run.out / layout.RENDER}: {args.width}x{args.height}, antialias "
-                         f"{args.antialias:g}; up to {_jobs(args)} jobs "
+                         f"{args.antialias:g}; {_where(args)} "
                          f"(frames without meshes are meshed first)")
         todo = [k for k in frames if args.force or not render_is_current(
             run, k, args.width, args.height, args.antialias)]
         for k in sorted(set(frames) - set(todo)):
             progress.frame_done(k, True)
         results = run_frames(_render_one, todo,
-                             {"out": str(run.out), "width": args.width, "height": args.height,
-                              "antialias": args.antialias, "force": args.force},
-                             _jobs(args), progress)
+                             {"out": str(run.out.resolve()), "width": args.width,
+                              "height": args.height, "antialias": args.antialias,
+                              "force": args.force}, _jobs(args), progress, args.scheduler)
         made = sum(not r["skipped"] for r in results)
         progress.message(f"{made} frame{'s' * (made != 1)} rendered, {len(frames) - made} "
                          f"already rendered (--force renders them again)")

@@ -5,6 +5,14 @@ threading layer of Numba is not fork-safe) take frames from a queue; each worker
 ``max(1, cores // N)`` Numba threads, so N workers together use every core once. With
 one job (or one frame) the frames run in this process, with every core's thread.
 
+With ``--scheduler ADDRESS`` the frames go to a Dask cluster instead
+(``dask.distributed``, ``pip install 'sphsolid[dask]'``): one task per frame, each run by
+:func:`dask_call` on a worker with every Numba thread of its process (run the workers
+with one thread each, ``dask worker ADDRESS --nthreads 1``, so they share the cores as the
+local pool does). The workers must have sphsolid installed and see the run's folder at
+the same path (a shared file system); each writes its frame's files there, so the
+results are those of a local job.
+
 Progress reuses :class:`sphsolid.io.progress.Progress`: one line redrawn in place on a
 terminal, plain lines at most every 5 s otherwise; the ETA is the frames left over an
 exponentially smoothed rate of frames per wall second. Frames found finished (skipped)
@@ -141,13 +149,67 @@ def _stop_workers(pool, grace: float = 10.0) -> None:
             p.join(1.0)
 
 
-def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress) -> list[dict]:
+def dask_call(fn, k, **kwargs):
+    """One frame on a Dask worker: ``fn(k, threads=all of them, **kwargs)``."""
+    import numba
+
+    set_threads(0)
+    return fn(k, threads=numba.get_num_threads(), **kwargs)
+
+
+def connect(scheduler: str):
+    """A ``dask.distributed`` client of the scheduler at ``scheduler``; a missing Dask or
+    an unreachable scheduler is a :class:`~sphsolid.errors.ToolError` (exit 7)."""
+    from ..errors import ToolError
+
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise ToolError("--scheduler needs Dask: python -m pip install 'dask[distributed]' "
+                        "(or sphsolid's [dask] extra)") from None
+    try:  # waits up to Dask's distributed.comm.timeouts.connect (30 s unless configured)
+        return Client(scheduler)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ToolError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there "
+                        f"({type(exc).__name__}: {exc})") from None
+
+
+def _run_on_dask(fn, frames, kwargs: dict, scheduler: str, progress) -> dict:
+    from dask.distributed import as_completed
+
+    results = {}
+    client = connect(scheduler)
+    futures = []
+    try:
+        futures = [client.submit(dask_call, fn, k, key=f"sphsolid-frame-{k}-{time.time_ns()}",
+                                 pure=False, **kwargs) for k in frames]
+        order = {f.key: k for f, k in zip(futures, frames)}
+        for fut in as_completed(futures):
+            k = order[fut.key]
+            r = fut.result()  # re-raises the worker's exception
+            results[k] = r
+            progress.frame_done(k, r.get("skipped", False))
+            interrupt.check()
+    except BaseException:
+        client.cancel(futures)
+        raise
+    finally:
+        client.close()
+    return results
+
+
+def run_frames(fn, frames, kwargs: dict, jobs: int, progress: FrameProgress,
+               scheduler: str | None = None) -> list[dict]:
     """``fn(k, threads=..., **kwargs)`` for every frame k; results in frame order.
 
     ``fn`` must be a module-level function (it is pickled to the workers). The first
-    exception from any frame cancels the frames not yet started and is raised here.
+    exception from any frame cancels the frames not yet started and is raised here. With
+    ``scheduler`` the frames run on that Dask cluster, not in local processes.
     """
     frames = list(frames)
+    if scheduler and frames:
+        results = _run_on_dask(fn, frames, kwargs, scheduler, progress)
+        return [results[k] for k in frames]
     jobs = max(1, min(jobs, len(frames)))
     results = {}
     if jobs == 1:

@@ -7,7 +7,9 @@ A *phase* is one surface per frame:
   name is the material's name;
 * a **solid**: the particles of one solid body; its name is the body's name.
 
-Fluids are always colour-field iso-surfaces (:mod:`.field`). A solid built from a mesh
+Fluids are always colour-field iso-surfaces (:mod:`.field`), smoothed with feature
+weights (:mod:`.smoothing`; ``Settings.smoothing`` and ``normal_smoothing`` iterations,
+0 for the raw marching-cubes surface). A solid built from a mesh
 file is, by default, its own source mesh carried by its particles (:mod:`.skin`,
 ``solids="skin"``): the crisp duck of the scene file, not a blob of 1,280 particles
 whose iso-surface rounds every feature smaller than two spacings. ``solids="field"`` gives
@@ -34,7 +36,9 @@ import numpy as np
 from ..errors import InputError
 from ..io import layout
 from ..io.files import atomic_write_json
+from . import DEFAULT_NORMAL_SMOOTHING, DEFAULT_SMOOTHING
 from .field import DEFAULT_GRID, DEFAULT_ISO, iso_surface
+from .smoothing import smooth_surface, wall_contact
 from .skin import DEFAULT_SUPPORT, Skin
 from .writers import pov_identifier, write_obj, write_ply, write_pov_inc
 
@@ -46,10 +50,13 @@ class Settings:
     iso: float = DEFAULT_ISO       # fraction of the interior colour value
     grid: float = DEFAULT_GRID     # grid spacing in units of d
     solids: str = "skin"           # "skin" | "field": surface of mesh-built solids
+    smoothing: int = DEFAULT_SMOOTHING                # Laplacian iterations (.smoothing)
+    normal_smoothing: int = DEFAULT_NORMAL_SMOOTHING  # normal iterations (.smoothing)
 
     def as_dict(self) -> dict:
         return {"iso": self.iso, "grid": self.grid, "solids": self.solids,
-                "kernel": "cubic", "version": 2}  # 2: surfaces meet where phases touch
+                "smoothing": self.smoothing, "normal_smoothing": self.normal_smoothing,
+                "kernel": "cubic", "version": 3}  # 3: smoothed fluid surfaces
 
 
 @dataclass
@@ -101,6 +108,9 @@ class RunOutput:
         self.rest_density = np.array([mats[m].density for m, _ in owners])
         self.mass = self.rest_density / delta0
         self.phases = self._phases(mats, owners)
+        from ..assemble import walled_faces
+
+        self.walled = walled_faces(self.scene.container)
 
     def _phases(self, mats, owners) -> list[Phase]:
         phases: list[Phase] = []
@@ -297,16 +307,27 @@ def phase_meshes(run: RunOutput, frame: dict, settings: Settings):
                                  f"frame 0; pass --solids field")
             out.append((ph, "skin", skin.mesh(current)))
         else:
-            rest = np.ones(len(frame["x"]), dtype=bool)
-            rest[rows] = False
-            wx, wv = run.walls()
-            others = (np.concatenate([frame["x"][rest], wx]),
-                      np.concatenate([run.volumes(frame, np.nonzero(rest)[0]), wv]))
-            mesh = iso_surface(frame["x"][rows], run.volumes(frame, rows), run.H,
-                               settings.grid * run.d, settings.iso, others=others)
+            mesh = field_surface(run, frame, rows, settings)
             if not mesh.empty:
                 out.append((ph, "field", mesh))
     return out
+
+
+def field_surface(run: RunOutput, frame: dict, rows: np.ndarray, settings: Settings):
+    """The colour-field surface of the particles ``rows`` of the frame: it meets the
+    surfaces of everything else (other phases, walls) where they touch, and is smoothed
+    with its wall contacts pinned."""
+    rest = np.ones(len(frame["x"]), dtype=bool)
+    rest[rows] = False
+    wx, wv = run.walls()
+    others = (np.concatenate([frame["x"][rest], wx]),
+              np.concatenate([run.volumes(frame, np.nonzero(rest)[0]), wv]))
+    x, vol = frame["x"][rows], run.volumes(frame, rows)
+    mesh = iso_surface(x, vol, run.H, settings.grid * run.d, settings.iso, others=others)
+    c = run.scene.container
+    pinned = wall_contact(mesh.vertices, c.lower, c.upper, run.walled, run.d)
+    return smooth_surface(mesh, x, vol, run.H, run.d, settings.smoothing,
+                          settings.normal_smoothing, pinned)
 
 
 def frame_record(run: RunOutput, k: int):

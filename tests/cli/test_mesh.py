@@ -420,6 +420,50 @@ def test_parallel_jobs_write_the_same_files(tmp_path, capsys):
             assert fa == fb
 
 
+@pytest.mark.slow
+def test_a_dask_cluster_meshes_and_renders_the_same_files(tmp_path, capsys):
+    """``mesh --scheduler`` and ``render --scheduler`` on a local Dask cluster of two
+    worker processes (one thread each) write the files one local process writes, byte for
+    byte, and the progress line says where the frames ran."""
+    from dask import distributed
+
+    a = make_run(tmp_path / "a")
+    b = make_run(tmp_path / "b")
+    assert run_mesh(capsys, a)[0] == ExitCode.OK
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        rc = main(["mesh", str(b), "--scheduler", cluster.scheduler_address])
+        cap = capsys.readouterr()
+        assert rc == ExitCode.OK, cap.err
+        assert f"on the Dask cluster at {cluster.scheduler_address}" in cap.err + cap.out
+        for k in (0, 1):
+            for name in ("water", "duck"):
+                for ext in ("ply", "obj", "inc"):
+                    fa = (a / "meshes" / f"{name}_{k:05d}.{ext}").read_bytes()
+                    fb = (b / "meshes" / f"{name}_{k:05d}.{ext}").read_bytes()
+                    assert fa == fb, (name, k, ext)
+        if shutil.which("povray"):
+            rc = main(["render", str(b), "--scheduler", cluster.scheduler_address,
+                       "--width", "64", "--height", "48", "--quiet"])
+            assert rc == ExitCode.OK, capsys.readouterr().err
+            assert (b / "render" / "frame_00001.png").stat().st_size > 0
+
+
+def test_an_unreachable_scheduler_is_a_tool_error(tmp_path, capsys):
+    """No scheduler at the address: exit 7 and one line naming it, nothing meshed."""
+    import dask
+
+    out = make_run(tmp_path)
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
+        rc = main(["mesh", str(out), "--scheduler", "tcp://127.0.0.1:9", "--quiet"])
+    cap = capsys.readouterr()
+    assert rc == ExitCode.TOOL, cap.err
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and "tcp://127.0.0.1:9" in lines[0], cap.err
+    assert "Traceback" not in cap.err
+    assert not (out / "meshes" / "frame_00000.json").exists()
+
+
 def test_ctrl_c_stops_parallel_meshing_at_once(tmp_path):
     """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) on ``sphsolid
     mesh --jobs 2``: exit 130 with one line and no traceback, no worker left running, no

@@ -30,8 +30,8 @@ from sphsolid.errors import ExitCode
 
 from _signals import stop_process
 
-# 20 frames over 0.4 s; 144 jelly particles under a 1 m/s jet of 9-particle layers
-# (about 190 water particles at the end); ~1,600 steps, about 2 s on one thread.
+# 20 frames over 0.4 s; 144 jelly particles under a 1 m/s jet of a 9-site disc
+# (about 136 water particles emitted); ~1,600 steps, about 2 s on one thread.
 SCENE = """
 [simulation]
 end_time = 0.4
@@ -148,14 +148,15 @@ def assert_same_run(a: Path, b: Path):
 
 def test_reference_run_emits_and_deforms(reference):
     """The scene exercises what a checkpoint must carry: the particle count grows, water
-    runs off the jelly and out of the floor container's open sides from frame 9 on
+    runs off the jelly and out of the floor container's open sides from frame 8 on
     (outflow: removed particles) and the jelly is hit by the jet."""
     first, last = frame(reference, 0), frame(reference, N_FRAMES - 1)
     body = last.point_data["body"]
     rec = json.loads((reference / "run.json").read_text())
     outflow = [f["outflow"] for f in rec["frames"]]
-    assert sum(outflow[:9]) == 0 and sum(outflow[9:15]) > 0 and rec["outflow"] > 0
-    assert len(first.points) == 144 and (body == 1).sum() + rec["outflow"] > 150
+    assert sum(outflow[:8]) == 0 and sum(outflow[8:15]) > 0 and rec["outflow"] > 0
+    # the jet's flux rho pi R^2 v is 141 particles in 0.4 s, appended once per period
+    assert len(first.points) == 144 and (body == 1).sum() + rec["outflow"] >= 130
     assert (reference / "checkpoint.npz").is_file()
     jelly0 = first.points[first.point_data["body"] == 0]
     jelly1 = last.points[body == 0]

@@ -480,7 +480,10 @@ def test_fast_jet_impact(tmp_path):
     check("10 m/s jet on a block", fig, speed_bound=2 * (10.0 + free_fall(0.24)),
           fluid_error=0.3, solid_error=0.3)
     s = sim.state
-    assert sim.asm.emitters[0].emitted == 180  # 20 layers of 9 in 0.04 s
+    # the mass flux rho0 pi R^2 v for 0.04 s, appended once per period (up to a disc late)
+    e = sim.asm.emitters[0]
+    due = e.rest_density * np.pi * e.spec.radius ** 2 * e.spec.speed * 0.04 / e.mass
+    assert due - len(e.disc) <= e.emitted <= due + 1
     fluid = s.kind[s.moving] == Kind.FLUID
     assert s.x[s.moving][fluid, 2].min() < 0.09  # the jet reached the block's top (6 cm)
 

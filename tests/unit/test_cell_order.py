@@ -72,7 +72,7 @@ alpha = 0.05
 """
 
 
-FRAMES = 15  # 0.3 s at 50 fps: 15 layers of 21 particles emitted
+FRAMES = 15  # 0.3 s at 50 fps: a 21-site disc, about 15 periods emitted
 
 
 def scene_file(tmp_path, order: bool, end: float = 0.3):
@@ -109,10 +109,11 @@ def test_fluid_is_renumbered_in_cell_order_and_solids_keep_their_slots(tmp_path)
     m = s.n - nb
     ids = s.id[nb:]
     # unique ids, none lost but the water that left through the open sides (outflow)
-    assert len(np.unique(ids)) == m and ids.max() < s.next_id == 108 + 21 * 15
+    assert len(np.unique(ids)) == m and ids.max() < s.next_id == 108 + sim.asm.emitters[0].emitted
+    assert sim.asm.emitters[0].emitted > 21 * 14  # the nozzle emitted through the frames
     solid = s.kind[nb:] == Kind.SOLID
     # the 6 x 6 x 3 block, and the water emitted
-    assert solid.sum() == 108 and m + sim.outflow_count == 108 + 21 * 15
+    assert solid.sum() == 108 and m + sim.outflow_count == 108 + sim.asm.emitters[0].emitted
     # solids (sampled first) keep slot = id; the water is not in emission order any more
     assert np.array_equal(ids[solid], np.flatnonzero(solid))
     fluid = ~solid

@@ -1,0 +1,133 @@
+"""Feature-weighted smoothing of fluid surfaces (sphsolid/surface/smoothing.py): it keeps
+every piece's volume (a drop, a sheet, a ball), leaves thin features nearly alone,
+flattens a rough pool top, keeps pinned vertices, gives unit outward normals and does not
+depend on the thread count.
+
+Tolerances, set before the runs: volumes within 0.2% of the unsmoothed surface's (the
+restoration is second order in the offset); a lone drop's weights below 0.05; the rough
+top's RMS tilt at least halved by the default 25 iterations.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from sphsolid.surface.field import iso_surface, vertex_normals
+from sphsolid.surface.measure import components, normal_tilt, volume
+from sphsolid.surface.smoothing import (feature_weights, lattice_count, smooth_surface,
+                                        wall_contact)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cli"))
+from test_mesh import sph_volumes as mesh_sph_volumes  # noqa: E402
+
+D = 0.01
+H = 2 * D
+
+
+def sph_volumes(x):
+    return mesh_sph_volumes(x, H)
+
+
+def lattice(nx, ny, nz):
+    g = [(np.arange(n) + 0.5) * D for n in (nx, ny, nz)]
+    return np.stack(np.meshgrid(*g, indexing="ij"), -1).reshape(-1, 3)
+
+
+def smoothed(x, vol=None, **kw):
+    vol = sph_volumes(x) if vol is None else vol
+    raw = iso_surface(x, vol, H, 0.35 * D)
+    return raw, smooth_surface(raw, x, vol, H, D, kw.get("iterations", 25),
+                               kw.get("normal_iterations", 10), kw.get("pinned"))
+
+
+@pytest.fixture(autouse=True)
+def keep_threads():
+    n = numba.get_num_threads()
+    yield
+    numba.set_num_threads(n)
+
+
+def test_lattice_count_is_the_bulk_particle_count():
+    x = lattice(9, 9, 9)
+    centre = np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1))
+    r2 = np.sum((x - x[centre]) ** 2, axis=1) / H ** 2
+    assert np.isclose(np.sum(np.clip(1 - r2, 0, None)), lattice_count(D, H))
+    assert lattice_count(D, H) == pytest.approx(13.5)
+
+
+@pytest.mark.parametrize("shape", ["drop", "pair", "sheet", "ball"])
+def test_every_piece_keeps_its_volume(shape):
+    g = np.arange(-8, 9) * D
+    if shape == "drop":
+        x = np.zeros((1, 3))
+    elif shape == "pair":
+        x = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 3.5 * D]])  # two separate drops
+    elif shape == "sheet":
+        x = lattice(16, 16, 2)
+    else:
+        b = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+        x = b[np.linalg.norm(b, axis=1) <= 6 * D]
+    raw, smooth = smoothed(x)
+    assert components(smooth.faces, len(smooth.vertices)) == components(raw.faces,
+                                                                        len(raw.vertices))
+    v0, v1 = volume(raw.vertices, raw.faces), volume(smooth.vertices, smooth.faces)
+    assert abs(v1 / v0 - 1) < 2e-3, (shape, v1 / v0)
+
+
+def test_a_lone_drop_is_left_nearly_alone():
+    x = np.zeros((1, 3))
+    vol = sph_volumes(x)
+    raw = iso_surface(x, vol, H, 0.35 * D)
+    w = feature_weights(raw.vertices, x, vol, H, D)
+    assert w.max() < 0.05
+    _, smooth = smoothed(x)
+    assert np.abs(smooth.vertices - raw.vertices).max() < 0.02 * D
+
+
+def test_a_rough_pool_top_is_flattened_and_pinned_vertices_stay():
+    """A block whose top layer is jittered in height by up to 0.3 d: the smoothed top
+    tilts at most half as much; vertices marked as wall contact do not move."""
+    rng = np.random.default_rng(7)
+    x = lattice(14, 14, 5)
+    top = x[:, 2] > 4 * D
+    x[top, 2] += rng.uniform(-0.3, 0.3, top.sum()) * D
+    vol = sph_volumes(x)
+    raw = iso_surface(x, vol, H, 0.35 * D)
+
+    def top_faces(m):
+        a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
+        cen = (a + b + c) / 3
+        inner = np.all((cen[:, :2] > 3 * D) & (cen[:, :2] < 11 * D), axis=1)
+        return inner & (cen[:, 2] > 4 * D)
+
+    pinned = wall_contact(raw.vertices, (0, 0, 0), (1, 1, 1),
+                          np.array([[False, False], [False, False], [True, False]]), D)
+    assert pinned.sum() > 100  # the block's bottom
+    smooth = smooth_surface(raw, x, vol, H, D, 25, 10, pinned)
+    before = normal_tilt(raw.vertices, raw.faces, select=top_faces(raw))[0]
+    after = normal_tilt(smooth.vertices, smooth.faces, select=top_faces(smooth))[0]
+    assert after < 0.5 * before, (before, after)
+    assert np.array_equal(smooth.vertices[pinned], raw.vertices[pinned])
+
+
+def test_normals_are_unit_and_outward():
+    x = lattice(8, 8, 8)
+    _, smooth = smoothed(x)
+    assert np.allclose(np.linalg.norm(smooth.normals, axis=1), 1.0)
+    geometric = vertex_normals(smooth.vertices, smooth.faces)
+    assert np.min(np.sum(geometric * smooth.normals, axis=1)) > 0.5
+
+
+def test_smoothing_does_not_depend_on_the_thread_count():
+    rng = np.random.default_rng(3)
+    x = lattice(10, 10, 4) + rng.uniform(-0.2, 0.2, (400, 3)) * D
+    out = []
+    for threads in (1, min(3, numba.config.NUMBA_NUM_THREADS)):
+        numba.set_num_threads(threads)
+        out.append(smoothed(x)[1])
+    assert np.array_equal(out[0].vertices, out[1].vertices)
+    assert np.array_equal(out[0].normals, out[1].normals)
