@@ -405,6 +405,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="POV-Ray adaptive anti-aliasing threshold, e.g. 0.3 (default 0: off)")
     rd.add_argument("--video", action="store_true",
                     help="also join the frames into OUT/render/video.mp4 with ffmpeg")
+    rd.add_argument("--gif", action="store_true",
+                    help="also join the frames into a looping OUT/render/video.gif (no "
+                         "ffmpeg needed)")
+    rd.add_argument("--gif-width", type=_count(16), default=None, metavar="PIXELS",
+                    help="scale the GIF's frames to this width (default: the render's)")
     rd.set_defaults(func=cmd_render)
     return p
 

@@ -43,6 +43,7 @@ RENDER = "render"
 #: the PNGs as ffmpeg numbers them
 RENDER_FRAMES = "frame_%05d.png"
 VIDEO = "video.mp4"
+GIF = "video.gif"
 #: what ``mesh`` and ``render`` write in a run's folder
 DERIVED = (MESHES, RENDER)
 #: the hidden temporary files of ``mesh`` and ``render``: ``io.files.atomic_write``'s
@@ -52,7 +53,7 @@ DERIVED_TEMPORARY = re.compile(r"^\.(.+_\d{5}|frame_\d{5}|video)\.(\w{8}\.(ply|o
 #: every name ``mesh`` and ``render`` give their files, temporaries included (a superset
 #: of :data:`DERIVED_TEMPORARY`)
 DERIVED_FILE = re.compile(r"^\.?([\w-]+_\d{5}|frame_\d{5}|video)(\.\w{8})?"
-                          r"\.(ply|obj|inc|json|pov|png|mp4|part\.png|part\.pov-state)$")
+                          r"\.(ply|obj|inc|json|pov|png|mp4|gif|part\.(?:png|mp4|gif|pov-state))$")
 
 
 def frame_path(out, k: int) -> Path:

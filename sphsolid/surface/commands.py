@@ -14,7 +14,7 @@ from ..errors import ExitCode, Interrupted, OutputError, ToolError, UsageError
 from ..io import layout
 from .jobs import FrameProgress, cores, run_frames
 from .meshing import RunOutput, Settings, frame_is_meshed, mesh_frame
-from .povray import (FFMPEG, FFMPEG_PACKAGE, POVRAY, POVRAY_PACKAGE, join_video,
+from .povray import (FFMPEG, FFMPEG_PACKAGE, POVRAY, POVRAY_PACKAGE, join_gif, join_video,
                      missing_tool_message, render_frame, render_is_current)
 
 
@@ -164,5 +164,8 @@ def render_command(args) -> int:
         if args.video:
             dst = join_video(run.out, frames, run.scene.simulation.fps)
             progress.message(f"video: {dst}")
+        if args.gif:
+            dst = join_gif(run.out, frames, run.scene.simulation.fps, args.gif_width)
+            progress.message(f"GIF: {dst}")
 
     return _each_run(args, check, render_one_run)

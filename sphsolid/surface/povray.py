@@ -295,3 +295,27 @@ def join_video(out, frames: list[int], fps: float) -> Path:
     finally:
         tmp.unlink(missing_ok=True)
     return dst
+
+
+def join_gif(out, frames: list[int], fps: float, width: int | None = None) -> Path:
+    """``OUT/render/video.gif`` from the PNGs of ``frames`` with Pillow (no ffmpeg needed),
+    scaled to ``width`` pixels if given; it loops."""
+    from PIL import Image
+
+    rdir = Path(out) / layout.RENDER
+    dst = rdir / layout.GIF
+    pictures = []
+    for k in frames:
+        pic = Image.open(rdir / (layout.RENDER_FRAMES % k)).convert("RGB")
+        if width and pic.width != width:
+            pic = pic.resize((width, max(1, round(pic.height * width / pic.width))),
+                             Image.LANCZOS)
+        pictures.append(pic.quantize(colors=256, method=Image.Quantize.MEDIANCUT))
+    tmp = layout.part_path(dst)
+    try:
+        pictures[0].save(tmp, format="GIF", save_all=True, append_images=pictures[1:],
+                         duration=max(20, round(1000.0 / fps)), loop=0, optimize=True)
+        os.replace(tmp, dst)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return dst

@@ -224,3 +224,26 @@ def test_a_camera_looking_straight_down_is_refused(tmp_path, capsys):
     path.write_text(tomli_w.dumps(data), encoding="utf-8")
     assert main(["validate", str(path)]) == ExitCode.SCENE
     assert "render.look_at" in capsys.readouterr().err
+
+
+def test_gif_joins_the_rendered_frames(tmp_path):
+    """``render --gif``: the frames' PNGs in order, scaled to ``--gif-width``, looping,
+    at the scene's frame rate; written under a temporary name and renamed."""
+    from PIL import Image
+
+    from sphsolid.surface.povray import join_gif
+
+    rdir = tmp_path / "render"
+    rdir.mkdir()
+    for k, shade in zip((3, 4, 5), (0, 120, 240)):
+        Image.new("RGB", (64, 48), (shade, 255 - shade, 90)).save(rdir / f"frame_{k:05d}.png")
+    dst = join_gif(tmp_path, [3, 4, 5], fps=25.0, width=32)
+    assert dst == rdir / "video.gif" and not list(rdir.glob(".*part*"))
+    gif = Image.open(dst)
+    assert gif.format == "GIF" and gif.size == (32, 24) and gif.n_frames == 3
+    assert gif.info["loop"] == 0 and gif.info["duration"] == 40
+    colours = []
+    for i in range(3):
+        gif.seek(i)
+        colours.append(gif.convert("RGB").getpixel((5, 5)))
+    assert [c[0] for c in colours] == sorted(c[0] for c in colours)  # frame order kept
