@@ -171,16 +171,35 @@ class SurfaceMesh:
         return len(self.faces) == 0
 
 
+@njit(cache=True)
+def _vertex_normals(vertices, faces):
+    n = np.zeros(vertices.shape, dtype=np.float64)
+    for c in range(3):  # corner 0 of every face, then 1, then 2: a fixed order
+        for f in range(faces.shape[0]):
+            a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
+            e0 = vertices[b, 0] - vertices[a, 0]
+            e1 = vertices[b, 1] - vertices[a, 1]
+            e2 = vertices[b, 2] - vertices[a, 2]
+            g0 = vertices[d, 0] - vertices[a, 0]
+            g1 = vertices[d, 1] - vertices[a, 1]
+            g2 = vertices[d, 2] - vertices[a, 2]
+            v = faces[f, c]
+            n[v, 0] += e1 * g2 - e2 * g1  # |e x g| = 2 * area: area weighting
+            n[v, 1] += e2 * g0 - e0 * g2
+            n[v, 2] += e0 * g1 - e1 * g0
+    for v in range(n.shape[0]):
+        length = math.sqrt(n[v, 0] ** 2 + n[v, 1] ** 2 + n[v, 2] ** 2)
+        if length > 0.0:
+            n[v, 0] /= length
+            n[v, 1] /= length
+            n[v, 2] /= length
+    return n
+
+
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Area-weighted unit vertex normals of an outward-wound mesh (summed serially)."""
-    n = np.zeros_like(vertices, dtype=np.float64)
-    if len(faces):
-        a, b, c = (vertices[faces[:, i]] for i in range(3))
-        fn = np.cross(b - a, c - a)  # |fn| = 2 * area: area weighting
-        for i in range(3):
-            np.add.at(n, faces[:, i], fn)
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return n / np.where(length > 0, length, 1.0)
+    return _vertex_normals(np.ascontiguousarray(vertices, dtype=np.float64),
+                           np.ascontiguousarray(faces, dtype=np.int64))
 
 
 def iso_surface(points, volumes, H: float, spacing: float, iso: float = DEFAULT_ISO,

@@ -39,16 +39,66 @@ from numba import njit, prange
 BETA = 0.5
 
 
+@njit(cache=True)
+def _graph_rows(faces, n_vertices):
+    """Each vertex's edge ends as written by its faces (with repeats), CSR."""
+    degree = np.zeros(n_vertices + 1, dtype=np.int64)
+    for f in range(faces.shape[0]):
+        for c in range(3):
+            degree[faces[f, c] + 1] += 2  # the two edges of the face at this corner
+    start = np.cumsum(degree)
+    fill = start[:-1].copy()
+    raw = np.empty(start[-1], dtype=np.int64)
+    for f in range(faces.shape[0]):
+        for c in range(3):
+            a = faces[f, c]
+            raw[fill[a]] = faces[f, (c + 1) % 3]
+            raw[fill[a] + 1] = faces[f, (c + 2) % 3]
+            fill[a] += 2
+    return start, raw
+
+
+@njit(cache=True, parallel=True)
+def _dedupe_rows(start, raw, count):
+    """Sort each row in place (insertion sort: rows hold about 12 entries) and move its
+    distinct entries to its front; ``count[v + 1]`` = how many."""
+    for v in prange(start.shape[0] - 1):
+        s, e = start[v], start[v + 1]
+        for q in range(s + 1, e):
+            x = raw[q]
+            p = q - 1
+            while p >= s and raw[p] > x:
+                raw[p + 1] = raw[p]
+                p -= 1
+            raw[p + 1] = x
+        k = 0
+        for q in range(s, e):
+            if q == s or raw[q] != raw[q - 1]:
+                raw[s + k] = raw[q]
+                k += 1
+        count[v + 1] = k
+
+
+@njit(cache=True, parallel=True)
+def _compact_rows(start, raw, out_start, index):
+    for v in prange(start.shape[0] - 1):
+        for q in range(out_start[v + 1] - out_start[v]):
+            index[out_start[v] + q] = raw[start[v] + q]
+
+
+def _graph(faces, n_vertices):
+    start, raw = _graph_rows(faces, n_vertices)
+    count = np.zeros(n_vertices + 1, dtype=np.int64)
+    _dedupe_rows(start, raw, count)
+    out_start = np.cumsum(count)
+    index = np.empty(out_start[-1], dtype=np.int64)
+    _compact_rows(start, raw, out_start, index)
+    return out_start, index
+
+
 def vertex_graph(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
-    """(start, index): the CSR lists of each vertex's edge neighbours, sorted."""
-    f = np.asarray(faces, dtype=np.int64)
-    a = np.concatenate([f[:, 0], f[:, 1], f[:, 2], f[:, 1], f[:, 2], f[:, 0]])
-    b = np.concatenate([f[:, 1], f[:, 2], f[:, 0], f[:, 0], f[:, 1], f[:, 2]])
-    key = np.unique(a * n_vertices + b)
-    src, dst = key // n_vertices, key % n_vertices
-    start = np.zeros(n_vertices + 1, dtype=np.int64)
-    np.add.at(start, src + 1, 1)
-    return np.cumsum(start), dst.astype(np.int64)
+    """(start, index): the CSR lists of each vertex's edge neighbours, ascending."""
+    return _graph(np.ascontiguousarray(faces, dtype=np.int64), int(n_vertices))
 
 
 @njit(cache=True, parallel=True)
@@ -83,33 +133,65 @@ def laplacian(vertices: np.ndarray, faces: np.ndarray, weights: np.ndarray,
     return x
 
 
+@njit(cache=True)
 def _piece_volumes(vertices, faces, labels, pieces, movable):
     """(volume [m^3], movable area [m^2]) of each connected piece; a face's area counts
     by the share of its corners that may move."""
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    lab = labels[faces[:, 0]]
-    vol = np.bincount(lab, weights=np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0,
-                      minlength=pieces)
-    share = movable[faces].sum(axis=1) / 3.0
-    area = np.bincount(lab, weights=share * 0.5 * np.linalg.norm(np.cross(b - a, c - a),
-                                                                 axis=1), minlength=pieces)
+    vol = np.zeros(pieces)
+    area = np.zeros(pieces)
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        ax, ay, az = vertices[a, 0], vertices[a, 1], vertices[a, 2]
+        bx, by, bz = vertices[b, 0], vertices[b, 1], vertices[b, 2]
+        cx, cy, cz = vertices[c, 0], vertices[c, 1], vertices[c, 2]
+        p = labels[a]
+        vol[p] += (ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz)
+                   + az * (bx * cy - by * cx)) / 6.0
+        e0, e1, e2 = bx - ax, by - ay, bz - az
+        g0, g1, g2 = cx - ax, cy - ay, cz - az
+        n0, n1, n2 = e1 * g2 - e2 * g1, e2 * g0 - e0 * g2, e0 * g1 - e1 * g0
+        share = (movable[a] + movable[b] + movable[c]) / 3.0
+        area[p] += share * 0.5 * math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
     return vol, area
+
+
+@njit(cache=True)
+def pieces_of(start, index):
+    """(count, label of each vertex): the connected pieces of the vertex graph, numbered
+    in the order of their lowest vertex."""
+    n = start.shape[0] - 1
+    labels = np.full(n, -1, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int64)
+    count = 0
+    for seed in range(n):
+        if labels[seed] >= 0:
+            continue
+        labels[seed] = count
+        top = 0
+        stack[0] = seed
+        while top >= 0:
+            v = stack[top]
+            top -= 1
+            for q in range(start[v], start[v + 1]):
+                u = index[q]
+                if labels[u] < 0:
+                    labels[u] = count
+                    top += 1
+                    stack[top] = u
+        count += 1
+    return count, labels
 
 
 def restore_volumes(before: np.ndarray, after: np.ndarray, faces: np.ndarray,
                     graph, movable=None, rounds: int = 2) -> np.ndarray:
     """``after`` with each connected piece's ``movable`` vertices (default all) moved
     along their normals until the piece has the volume it had in ``before``."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
-
     from .field import vertex_normals
 
     start, index = graph
     n = len(before)
     movable = np.ones(n, bool) if movable is None else np.asarray(movable, bool)
-    adj = csr_matrix((np.ones(len(index)), index, start), shape=(n, n))
-    pieces, labels = connected_components(adj, directed=False)
+    pieces, labels = pieces_of(start, index)
     want, _ = _piece_volumes(before, faces, labels, pieces, movable)
     x = after
     for _ in range(rounds):
@@ -149,14 +231,58 @@ def smooth_normals(normals: np.ndarray, faces: np.ndarray, iterations: int,
     return n
 
 
-def _pairs(a: np.ndarray, b: np.ndarray | None, radius: float):
-    """(i, j, r) of every pair within ``radius``: i in a, j in b (or in a itself)."""
-    from scipy.spatial import cKDTree
+def _cells(points: np.ndarray, H: float):
+    """Points binned in cubic cells of side H: (lo, dims, start, order), the points of
+    cell c being ``order[start[c]:start[c + 1]]`` in ascending index order."""
+    lo = points.min(axis=0) - 1e-9
+    dims = np.maximum(np.floor((points.max(axis=0) - lo) / H).astype(np.int64) + 1, 1)
+    ijk = np.minimum(np.floor((points - lo) / H).astype(np.int64), dims - 1)
+    key = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    order = np.argsort(key, kind="stable")
+    start = np.searchsorted(key[order], np.arange(dims.prod() + 1))
+    return lo, dims, start.astype(np.int64), order.astype(np.int64)
 
-    ta = cKDTree(a)
-    tb = ta if b is None else cKDTree(b)
-    pairs = ta.sparse_distance_matrix(tb, radius, output_type="ndarray")  # zeros kept
-    return pairs["i"].astype(np.int64), pairs["j"].astype(np.int64), pairs["v"]
+
+@njit(cache=True, parallel=True)
+def _gather(query, points, values, lo, dims, start, order, H, mode):
+    """For each query point: mode 0, ``sum_j (1 - r^2/H^2)`` over the points within H;
+    mode 1, ``(sum_j values[j, 0] W_j, sum_j values[j, 1] W_j)`` with the cubic spline
+    W of support H (``sphsolid.kernels``)."""
+    out = np.zeros((query.shape[0], 2))
+    H2 = H * H
+    norm = 8.0 / (math.pi * H * H * H)
+    for i in prange(query.shape[0]):
+        cx = int((query[i, 0] - lo[0]) // H)
+        cy = int((query[i, 1] - lo[1]) // H)
+        cz = int((query[i, 2] - lo[2]) // H)
+        s0 = 0.0
+        s1 = 0.0
+        for a in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+            for b in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+                for c in range(max(cz - 1, 0), min(cz + 2, dims[2])):
+                    cell = (a * dims[1] + b) * dims[2] + c
+                    for q in range(start[cell], start[cell + 1]):
+                        j = order[q]
+                        dx = query[i, 0] - points[j, 0]
+                        dy = query[i, 1] - points[j, 1]
+                        dz = query[i, 2] - points[j, 2]
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if r2 >= H2:
+                            continue
+                        if mode == 0:
+                            s0 += 1.0 - r2 / H2
+                        else:
+                            qq = math.sqrt(r2) / H
+                            if qq <= 0.5:
+                                wk = norm * (1.0 + qq * qq * (6.0 * qq - 6.0))
+                            else:
+                                t = 1.0 - qq
+                                wk = norm * 2.0 * t * t * t
+                            s0 += values[j, 0] * wk
+                            s1 += values[j, 1] * wk
+        out[i, 0] = s0
+        out[i, 1] = s1
+    return out
 
 
 def lattice_count(d: float, H: float) -> float:
@@ -173,25 +299,16 @@ def feature_weights(vertices: np.ndarray, points: np.ndarray, volumes: np.ndarra
     points = np.asarray(points, dtype=np.float64)
     if len(vertices) == 0 or len(points) == 0:
         return np.zeros(len(vertices))
-    i, _, r = _pairs(points, None, H)  # each particle with itself too
-    count = np.bincount(i, weights=np.clip(1.0 - (r / H) ** 2, 0.0, None),
-                        minlength=len(points))
-    vi, pj, vr = _pairs(np.asarray(vertices, dtype=np.float64), points, H)
-    wv = np.asarray(volumes, dtype=np.float64)[pj] * _cubic(vr, H)
-    num = np.bincount(vi, weights=wv * count[pj], minlength=len(vertices))
-    den = np.bincount(vi, weights=wv, minlength=len(vertices))
+    lo, dims, start, order = _cells(points, H)
+    none = np.zeros((len(points), 2))
+    count = _gather(points, points, none, lo, dims, start, order, H, 0)[:, 0]  # self too
+    vol = np.asarray(volumes, dtype=np.float64)
+    sums = _gather(np.ascontiguousarray(vertices, dtype=np.float64), points,
+                   np.stack([vol * count, vol], axis=1), lo, dims, start, order, H, 1)
+    num, den = sums[:, 0], sums[:, 1]
     n = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     x = np.clip(n / lattice_count(d, H), 0.0, 1.0)
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
-
-
-def _cubic(r: np.ndarray, H: float) -> np.ndarray:
-    """The cubic spline W(r, H) of ``sphsolid.kernels`` (support H), vectorised."""
-    q = r / H
-    norm = 8.0 / (math.pi * H ** 3)
-    inner = 1.0 + q * q * (6.0 * q - 6.0)
-    t = np.clip(1.0 - q, 0.0, None)
-    return norm * np.where(q <= 0.5, inner, 2.0 * t * t * t)
 
 
 def wall_contact(vertices: np.ndarray, lower, upper, walled, d: float) -> np.ndarray:

@@ -131,3 +131,20 @@ def test_smoothing_does_not_depend_on_the_thread_count():
         out.append(smoothed(x)[1])
     assert np.array_equal(out[0].vertices, out[1].vertices)
     assert np.array_equal(out[0].normals, out[1].normals)
+
+
+def test_the_gather_uses_the_cubic_spline_and_the_neighbour_count():
+    """The weights' two sums: ``sum (1 - r^2/H^2)`` and the cubic spline of
+    ``sphsolid.kernels`` (written out in the gather), at distances across the support."""
+    from sphsolid.kernels import CUBIC, w
+    from sphsolid.surface.smoothing import _cells, _gather
+
+    p = np.zeros((1, 3))
+    r = np.linspace(0.0, 1.2 * H, 25)
+    q = np.stack([r, np.zeros_like(r), np.zeros_like(r)], axis=1)
+    cells = _cells(p, H)
+    got = _gather(q, p, np.array([[2.0, 1.0]]), *cells, H, 1)
+    want = np.array([w(CUBIC, float(x), H) for x in r])
+    assert np.allclose(got[:, 1], want, rtol=1e-12, atol=0) and np.allclose(got[:, 0], 2 * want)
+    count = _gather(q, p, np.zeros((1, 2)), *cells, H, 0)[:, 0]
+    assert np.allclose(count, np.clip(1 - (r / H) ** 2, 0, None))
