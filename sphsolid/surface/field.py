@@ -214,8 +214,14 @@ def iso_surface(points, volumes, H: float, spacing: float, iso: float = DEFAULT_
         return SurfaceMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
     field, g = colour_field(points, volumes, H, spacing)
     if others is not None and len(others[0]):
-        field = touching_field(field, colour_field(others[0], others[1], H, spacing, g)[0],
-                               iso)
+        from .smoothing import near
+
+        # only the others within 2 H of a particle add to the field where c > 0 (a node
+        # within H of a particle), and elsewhere c (1 + k c_o) = 0 whatever c_o is
+        ox = np.asarray(others[0], dtype=np.float64)
+        keep = near(ox, points, 2.0 * H)
+        field = touching_field(field, colour_field(ox[keep], np.asarray(others[1])[keep], H,
+                                                   spacing, g)[0], iso)
     if not field.max() > iso:
         return SurfaceMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
     # The field is high inside. With gradient_direction='ascent' scikit-image winds the

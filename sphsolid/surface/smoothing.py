@@ -285,6 +285,15 @@ def _gather(query, points, values, lo, dims, start, order, H, mode):
     return out
 
 
+def near(query: np.ndarray, points: np.ndarray, radius: float) -> np.ndarray:
+    """Which ``query`` points have one of ``points`` closer than ``radius``."""
+    if len(points) == 0 or len(query) == 0:
+        return np.zeros(len(query), dtype=bool)
+    cells = _cells(points, radius)
+    q = np.ascontiguousarray(query, dtype=np.float64)
+    return _gather(q, points, np.zeros((len(points), 2)), *cells, radius, 0)[:, 0] > 0.0
+
+
 def lattice_count(d: float, H: float) -> float:
     """``sum_k (1 - r_k^2 / H^2)`` over a cubic lattice of spacing d (itself included)."""
     n = int(math.ceil(H / d))
