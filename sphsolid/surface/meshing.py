@@ -37,7 +37,7 @@ from ..errors import InputError
 from ..io import layout
 from ..io.files import atomic_write_json
 from . import DEFAULT_NORMAL_SMOOTHING, DEFAULT_SMOOTHING
-from .field import DEFAULT_GRID, DEFAULT_ISO, iso_surface
+from .field import DEFAULT_GRID, DEFAULT_ISO, SurfaceMesh, iso_surface
 from .smoothing import smooth_surface, wall_contact
 from .skin import DEFAULT_SUPPORT, Skin
 from .writers import pov_identifier, write_obj, write_ply, write_pov_inc
@@ -56,7 +56,7 @@ class Settings:
     def as_dict(self) -> dict:
         return {"iso": self.iso, "grid": self.grid, "solids": self.solids,
                 "smoothing": self.smoothing, "normal_smoothing": self.normal_smoothing,
-                "kernel": "cubic", "version": 3}  # 3: smoothed fluid surfaces
+                "kernel": "cubic", "version": 3}  # 3: smoothed fluid surfaces, wall contacts on the walls
 
 
 @dataclass
@@ -316,7 +316,7 @@ def phase_meshes(run: RunOutput, frame: dict, settings: Settings):
 def field_surface(run: RunOutput, frame: dict, rows: np.ndarray, settings: Settings):
     """The colour-field surface of the particles ``rows`` of the frame: it meets the
     surfaces of everything else (other phases, walls) where they touch, and is smoothed
-    with its wall contacts pinned."""
+    with its wall contacts moved onto the walls and pinned."""
     rest = np.ones(len(frame["x"]), dtype=bool)
     rest[rows] = False
     wx, wv = run.walls()
@@ -324,8 +324,11 @@ def field_surface(run: RunOutput, frame: dict, rows: np.ndarray, settings: Setti
               np.concatenate([run.volumes(frame, np.nonzero(rest)[0]), wv]))
     x, vol = frame["x"][rows], run.volumes(frame, rows)
     mesh = iso_surface(x, vol, run.H, settings.grid * run.d, settings.iso, others=others)
+    if settings.smoothing <= 0 or mesh.empty:
+        return smooth_surface(mesh, x, vol, run.H, run.d, 0, settings.normal_smoothing)
     c = run.scene.container
-    pinned = wall_contact(mesh.vertices, c.lower, c.upper, run.walled, run.d)
+    v, pinned = wall_contact(mesh.vertices, c.lower, c.upper, run.walled, run.d)
+    mesh = SurfaceMesh(v, mesh.faces, mesh.normals)
     return smooth_surface(mesh, x, vol, run.H, run.d, settings.smoothing,
                           settings.normal_smoothing, pinned)
 

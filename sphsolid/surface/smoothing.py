@@ -16,8 +16,10 @@ on the mesh's vertex graph (vertices joined by an edge):
   clipped to 1, then passed through the smoothstep ``6x^5 - 15x^4 + 10x^3``. Vertices
   over the bulk move; those over a thin jet, a sheet or a lone drop, whose particles have
   few neighbours, hardly do, so smoothing does not erase them.
-* **pinned vertices** (weight 0): where the fluid meets a container wall, so that the
-  edge between a pool's top and the glass stays sharp instead of drooping.
+* **wall contact**: vertices within d/4 of a container wall are moved onto its plane
+  (where water meets the glass its surface is the glass, not a bump over each particle)
+  and pinned (weight 0), so that the edge between a pool's top and the glass stays sharp
+  instead of drooping.
 * **volume**: a Laplacian step shrinks a curved surface (splashsurf's 25 steps take 1.4%
   off hydrostatic_tank's pool). Each connected piece is then moved along its vertex
   normals by ``(V_before - V_after) / A`` (twice), which gives its volume back to second
@@ -37,6 +39,8 @@ from numba import njit, prange
 
 #: the Laplacian step (splashsurf's is 1)
 BETA = 0.5
+#: where a wall contact is put, in spacings inside the wall's face (0.1 mm at d = 1 cm)
+WALL_GAP = 0.01
 
 
 @njit(cache=True)
@@ -320,22 +324,30 @@ def feature_weights(vertices: np.ndarray, points: np.ndarray, volumes: np.ndarra
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 
 
-def wall_contact(vertices: np.ndarray, lower, upper, walled, d: float) -> np.ndarray:
-    """Vertices within d/4 of a wall face of the container (``walled[axis, side]``)."""
-    near = np.zeros(len(vertices), dtype=bool)
+def wall_contact(vertices: np.ndarray, lower, upper, walled, d: float):
+    """``(vertices, contact)``: the vertices within d/4 of a wall face of the container
+    (``walled[axis, side]``) moved onto that face, and which they are. Where the fluid
+    meets a wall its surface is the wall's plane; marching cubes leaves it within a
+    fraction of a spacing of it, with a bump over every particle against the glass. The
+    plane is taken ``WALL_GAP`` d inside the face, so that in a render the water's face
+    and the glass's inner face do not coincide (coincident surfaces render as speckle)."""
+    v = np.array(vertices, dtype=np.float64)
+    contact = np.zeros(len(v), dtype=bool)
     for axis in range(3):
-        if walled[axis][0]:
-            near |= vertices[:, axis] < lower[axis] + 0.25 * d
-        if walled[axis][1]:
-            near |= vertices[:, axis] > upper[axis] - 0.25 * d
-    return near
+        for side, plane in ((0, lower[axis]), (1, upper[axis])):
+            if not walled[axis][side]:
+                continue
+            near = np.abs(v[:, axis] - plane) < 0.25 * d
+            v[near, axis] = plane + (WALL_GAP * d if side == 0 else -WALL_GAP * d)
+            contact |= near
+    return v, contact
 
 
 def smooth_surface(mesh, points, volumes, H: float, d: float, iterations: int,
                    normal_iterations: int, pinned=None):
     """The surface with its vertices and normals smoothed (module docstring); the
     particles it was made from give the feature weights; ``pinned`` vertices (a boolean
-    mask, e.g. :func:`wall_contact`) stay where they are."""
+    mask, e.g. :func:`wall_contact`'s) stay where they are."""
     from .field import SurfaceMesh, vertex_normals
 
     if mesh.empty or (iterations <= 0 and normal_iterations <= 0):

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 import pytest
 
-from sphsolid.surface.field import iso_surface, vertex_normals
+from sphsolid.surface.field import SurfaceMesh, iso_surface, vertex_normals
 from sphsolid.surface.measure import components, normal_tilt, volume
 from sphsolid.surface.smoothing import (feature_weights, lattice_count, smooth_surface,
                                         wall_contact)
@@ -104,9 +104,12 @@ def test_a_rough_pool_top_is_flattened_and_pinned_vertices_stay():
         inner = np.all((cen[:, :2] > 3 * D) & (cen[:, :2] < 11 * D), axis=1)
         return inner & (cen[:, 2] > 4 * D)
 
-    pinned = wall_contact(raw.vertices, (0, 0, 0), (1, 1, 1),
-                          np.array([[False, False], [False, False], [True, False]]), D)
-    assert pinned.sum() > 100  # the block's bottom
+    snapped, pinned = wall_contact(raw.vertices, (0, 0, 0), (1, 1, 1),
+                                   np.array([[False, False], [False, False], [True, False]]), D)
+    assert pinned.sum() > 100  # the block's bottom, now on the floor's plane
+    assert np.all(snapped[pinned, 2] == 0.01 * D) and np.array_equal(snapped[~pinned],
+                                                               raw.vertices[~pinned])
+    raw = SurfaceMesh(snapped, raw.faces, raw.normals)
     smooth = smooth_surface(raw, x, vol, H, D, 25, 10, pinned)
     before = normal_tilt(raw.vertices, raw.faces, select=top_faces(raw))[0]
     after = normal_tilt(smooth.vertices, smooth.faces, select=top_faces(smooth))[0]
