@@ -16,7 +16,10 @@ the centre), across the jet direction. Two patterns (``[[emitters]] pattern``):
 * ``staggered`` (default): each site leaves at its own time, offset within the period by a
   low-discrepancy sequence over the sites, so no two neighbours leave together and there
   are no layers to drift apart. The period is ``T = N m / (rho0 pi R^2 v)``, so the mass
-  flux is ``rho0 pi R^2 v`` exactly. Each particle leaves with the velocity field of an
+  flux is ``rho0 pi R^2 v`` exactly. The particles that have left are appended in one
+  batch per period, each where it would be had it been appended on time (at most one
+  period's travel, v T ~ d, past the exit, inside the buffer below), so that the particle
+  count changes no more often than with whole layers. Each particle leaves with the velocity field of an
   incompressible jet that gravity accelerates: along the jet ``v``, and towards the axis
   ``-(g_s / 2 v) r`` at distance ``r`` from it, where ``g_s = g . direction``. That is
   continuity, ``div u = 0`` with ``dw/ds = g_s / v`` at the exit (the mass balance of a
@@ -39,7 +42,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from numba import njit
 
 from .physics.body_force import ramped
