@@ -58,6 +58,13 @@ def cmd_validate(args) -> int:
         print(f"  body {b.name!r:<14s} {b.kind:<6s} {b.material!r:<10s} {b.count:8d} particles, "
               f"{b.mass:.4g} kg each, rho0 {b.rest_density:g} kg/m^3, "
               f"total {b.mass * b.count:.4g} kg" + (f"; {held[k]} held" if held[k] else ""))
+    for e in asm.emitters:
+        spec, n = e.spec, len(e.disc)
+        flux = n * e.mass / e.period
+        full = e.budget / n * e.period  # s from the jet's opening to its budget
+        print(f"  emitter {spec.name!r:<11s} {spec.pattern:<9s} {n:3d} sites, "
+              f"{flux:.4g} kg/s ({n / e.period:.4g} particles/s), {e.budget} particles "
+              f"by t ~ {spec.start + full:.4g} s")
     if asm.c is not None:
         print(f"speed of sound   c = {asm.c:.4g} m/s ({asm.c_source}); "
               f"linear EOS k = c^2 = {asm.c ** 2:.4g} m^2/s^2")

@@ -903,6 +903,17 @@ def test_a_jet_that_lands_inside_an_open_domain_gets_no_note(write, capsys):
     assert "note" not in out
 
 
+def test_validate_prints_each_emitter_s_flux(capsys):
+    """duck_stream's tap (R = 0.03 m, 1 m/s): rho0 pi R^2 v = 2.827 kg/s staggered; the
+    layered pattern's 29 lattice sites per d / v give 2.9 kg/s."""
+    scene = Path(__file__).resolve().parents[2] / "scenes" / "duck_stream.toml"
+    rc, out, err = run_cli(capsys, "validate", scene)
+    assert rc == ExitCode.OK, err
+    assert re.search(r"emitter 'tap' +staggered +29 sites, 2\.827 kg/s", out), out
+    rc, out, err = run_cli(capsys, "validate", scene, "--set", "emitters[0].pattern=layers")
+    assert re.search(r"emitter 'tap' +layers +29 sites, 2\.9 kg/s", out), out
+
+
 def test_validate_s_memory_estimate_counts_the_emitter_budgets(write, capsys):
     """The memory validate prints is the run's largest: with every particle an emitter
     may add, not only the bodies' at t = 0."""
