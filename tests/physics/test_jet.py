@@ -51,12 +51,14 @@ def jet_residuals(d: float, pattern: str = "staggered", budget: int = 6700,
 def test_jet_thins_by_continuity_without_bands():
     rms, bands = jet_residuals(0.01)
     assert rms < 0.12 and bands < 0.02, (rms, bands)
-    rms_layers, bands_layers = jet_residuals(0.01, "layers")
-    assert bands_layers > 0.20 and rms_layers > 0.20, (rms_layers, bands_layers)
 
 
 @pytest.mark.slow
-def test_jet_radius_converges_to_continuity():
+def test_layers_show_their_bands_and_the_staggered_jet_converges():
+    """The measure sees the layered pattern's bands; the staggered jet's residual falls
+    with the spacing."""
+    rms_layers, bands_layers = jet_residuals(0.01, "layers")
+    assert bands_layers > 0.20 and rms_layers > 0.20, (rms_layers, bands_layers)
     coarse, _ = jet_residuals(0.01)
     fine, bands = jet_residuals(0.005, budget=60000)
     assert fine < 0.06 and bands < 0.02 and coarse / fine > 1.6, (coarse, fine, bands)
