@@ -36,9 +36,14 @@ import _common as C  # noqa: E402
 import sinking_sphere as S  # noqa: E402
 
 RATIOS = (1.5, 2.5, 5.0, 10.0)
-#: name -> (water fills the box, transport velocity)
-FORMULATIONS = {"paper": (False, False), "paper, filled": (True, False),
-                "transport velocity, filled": (True, True)}
+#: name -> the keywords of :func:`release` that make it
+FORMULATIONS = {
+    "paper": dict(filled=False, transport=False),
+    "paper, filled": dict(filled=True, transport=False),
+    "transport velocity, filled": dict(filled=True, transport=True),
+    "delta-SPH": dict(filled=False, transport=False, delta_sph=True),
+    "delta-SPH, filled": dict(filled=True, transport=False, delta_sph=True),
+}
 
 
 def potential_flow(ratio: float) -> float:
@@ -47,11 +52,13 @@ def potential_flow(ratio: float) -> float:
 
 
 def release(ratio=2.5, radius_d=6, d=0.01, filled=True, transport=True, end_time=None,
-            sample=0.005, negative_pressure=None) -> dict:
+            sample=0.005, negative_pressure=None, delta_sph=False, alpha=None, shifting=None, support_ratio=None) -> dict:
     """One release: the sphere's mean velocity every ``sample`` s and a/g over its first
     R/2 of travel after the ramp. ``negative_pressure``: ``"clamp"`` or ``"allow"``
     (default: signed with the transport velocity, the shipped clamp without), for the
-    control runs of docs/validation.md (Added mass by formulation)."""
+    control runs of docs/validation.md (Added mass by formulation). ``delta_sph``: the
+    continuity density with delta-SPH diffusion (``[physics.delta_sph]``) and signed
+    pressure. ``alpha``: the artificial viscosity (default: the case's 0.05)."""
     import tomli_w
 
     from sphsolid import api
@@ -69,8 +76,17 @@ def release(ratio=2.5, radius_d=6, d=0.01, filled=True, transport=True, end_time
     if transport:
         data["physics"]["transport_velocity"] = {}
         data["physics"]["pressure"]["negative_pressure"] = "allow"
+    if delta_sph:
+        data["physics"]["delta_sph"] = {}
+        data["physics"]["pressure"]["negative_pressure"] = "allow"
     if negative_pressure is not None:
         data["physics"]["pressure"]["negative_pressure"] = negative_pressure
+    if alpha is not None:
+        data["physics"]["artificial_viscosity"]["alpha"] = alpha
+    if support_ratio is not None:
+        data["simulation"]["support_ratio"] = support_ratio
+    if shifting is not None:
+        data["physics"]["particle_shifting"] = shifting
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "added_mass.toml"
         p.write_text(tomli_w.dumps(data), encoding="utf-8")
@@ -91,7 +107,7 @@ def release(ratio=2.5, radius_d=6, d=0.01, filled=True, transport=True, end_time
     sel = (ts >= ramp - 1e-12) & (drops <= 0.5 * R)
     a = float(-np.polyfit(ts[sel], vz[sel], 1)[0]) / S.G if sel.sum() >= 3 else math.nan
     return {"ratio": ratio, "radius_d": radius_d, "d": d, "filled": filled,
-            "transport_velocity": transport, "end_time": end_time,
+            "transport_velocity": transport, "delta_sph": delta_sph, "end_time": end_time,
             "a_over_g": a, "a_over_g_pf": a_pf, "error": a / a_pf - 1.0,
             "samples_in_fit": int(sel.sum()), "steps": sim.steps, "wall_s": wall,
             "wall_per_sim_s": wall / end_time, "t": ts.tolist(), "vz": vz.tolist(),
@@ -125,9 +141,9 @@ def main(argv=None) -> int:
     ratios = (2.5,) if a.quick else RATIOS
     info = C.machine_info(a.threads)
     runs = []
-    for name, (filled, tv) in FORMULATIONS.items():
+    for name, keys in FORMULATIONS.items():
         for r in ratios:
-            res = release(ratio=r, radius_d=radius_d, filled=filled, transport=tv)
+            res = release(ratio=r, radius_d=radius_d, **keys)
             res["name"] = name
             print(f"{name:28s} ratio {r:4g}: a/g {res['a_over_g']:.3f} (potential flow "
                   f"{res['a_over_g_pf']:.3f}, {100 * res['error']:+.1f}%), "

@@ -20,6 +20,7 @@ from numba import njit, prange
 
 from ..kernels import NO_PERIOD, PAIR_FASTMATH, minimum_image, w
 from ..neighbors.cell_list import row_blocks
+from . import density_delta_sph as delta_sph
 from .effect import Effect, Pass
 
 NUMBER_DENSITY = 0
@@ -87,9 +88,18 @@ class Density(Pass):
                         ctx.blocks, ctx.box)
 
 
+def build(scene, asm, earlier):
+    """The summed density of Eq. (5) (or Eq. (1)); with ``[physics.delta_sph]`` its
+    continuity form integrated after each step instead (``density_delta_sph``)."""
+    if scene.physics.delta_sph is not None:
+        return [delta_sph.build(scene, asm)]
+    return [Density(scene.simulation.density_model)]
+
+
 EFFECT = Effect(
-    "density", passes={"density": "density"}, on_demand=True, requires=("neighbors",),
-    build=lambda scene, asm, earlier: [Density(scene.simulation.density_model)],
-    reads=("x", "mass", "rest_density", "volume"), writes=("density", "volume"),
-    context_reads=("start", "index", "blocks"),
-    doc="density and volume of the current positions, for the effects that require them")
+    "density", passes={"density": "density", "continuity_density": "after_integrate"},
+    on_demand=True, requires=("neighbors",), build=build,
+    reads=("x", "v", "mass", "rest_density", "density", "volume", "kind"),
+    writes=("density", "volume"), context_reads=("start", "index", "blocks", "dt", "t"),
+    doc="density and volume of the current positions (summed), or integrated by the "
+        "continuity equation with delta-SPH diffusion, for the effects that require them")

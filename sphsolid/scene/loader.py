@@ -242,6 +242,17 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         raise SceneError(file, "physics.transport_velocity",
                          "the transport velocity and [physics.particle_shifting] both keep "
                          "the particles ordered: use one of them")
+    if scene.physics.delta_sph is not None:
+        if scene.physics.pressure is None:
+            raise SceneError(file, "physics.delta_sph", "the continuity density feeds the "
+                                                        "pressure: add [physics.pressure]")
+        for other in ("transport_velocity", "particle_shifting"):
+            if getattr(scene.physics, other) is not None:
+                # both move particles by more than dt v, which the continuity equation
+                # does not see: the density would drift from the arrangement
+                raise SceneError(file, "physics.delta_sph",
+                                 f"the continuity density does not follow the extra move "
+                                 f"of [physics.{other}]: use one of them")
     bodies = []
     for i, b in enumerate(scene.bodies):
         here = f"bodies[{i}]"

@@ -327,6 +327,23 @@ class TransportVelocity:
 
 
 @dataclass(frozen=True)
+class DeltaSph:
+    """delta-SPH (physics/density_delta_sph.py): the density integrated in time by the
+    continuity equation of Eq. (5), with Molteni & Colagrossi 2009's density diffusion and
+    Fourtakas et al. 2019's hydrostatic correction; not in the paper."""
+
+    model: str = param("molteni2009", doc="continuity density with the diffusion term "
+                                          "delta h c sum_j psi_ij . grad W_ij V_j",
+                       choices=("molteni2009",))
+    coefficient: float = param(0.1, doc="delta, the diffusion's weight (0.1 as in "
+                                        "DualSPHysics); 0 integrates the continuity "
+                                        "equation alone", lo=0.0, hi=1.0)
+    hydrostatic_correction: bool = param(
+        True, doc="diffuse the density's departure from hydrostatic balance only "
+                  "(Fourtakas et al. 2019), so that a resting column keeps its profile")
+
+
+@dataclass(frozen=True)
 class Physics:
     pressure: Optional[Pressure] = param(None, doc="[physics.pressure]: WCSPH pressure")
     viscosity: Optional[Viscosity] = param(None, doc="[physics.viscosity]: Eq. (7)")
@@ -339,6 +356,9 @@ class Physics:
         None, doc="[physics.particle_shifting]: Lind et al. 2012 (not in the paper)")
     transport_velocity: Optional[TransportVelocity] = param(
         None, doc="[physics.transport_velocity]: Adami et al. 2013 (not in the paper)")
+    delta_sph: Optional[DeltaSph] = param(
+        None, doc="[physics.delta_sph]: the continuity density with delta-SPH diffusion "
+                  "(not in the paper); use it with negative_pressure = \"allow\"")
 
 
 @dataclass(frozen=True)
