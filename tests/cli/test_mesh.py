@@ -391,6 +391,10 @@ def test_an_unreadable_frame_is_an_input_error_naming_it(tmp_path, capsys, jobs)
     meshio.write(tmp_path / "fieldless.vtu", m)
     cases = {"truncated": good[:3000], "empty": b"",
              "fieldless": (tmp_path / "fieldless.vtu").read_bytes()}
+    if jobs == "2":
+        # a worker reads the file with the same code as the parent; what the pool adds is
+        # how a worker's error comes back, which one case shows (each case starts a pool)
+        cases = {"truncated": cases["truncated"]}
     for what, data in cases.items():
         f1.write_bytes(data)
         rc = main(["mesh", str(out), "--jobs", jobs, "--quiet", "--force"])
