@@ -28,6 +28,12 @@ reports its median chunk and the wall time per pass. Each side has its own Numba
 (one per source path), so its first repeat may compile: every repeat is printed and the
 medians leave the first out. Prints a table; ``--json PATH`` also writes every number.
 
+``formulation SCENE --set KEY=VALUE ...``: the scene as shipped (A) against the same scene
+with the ``--set`` overrides (B, e.g. ``--set physics.delta_sph={}``), each advanced from
+rest to ``--start`` seconds, then ``--steps`` whole steps of each, alternating, on
+``--threads`` Numba threads. Prints the medians of wall and CPU time per step and B / A,
+and each pass's wall time per step; ``--name`` writes ``benchmarks/results/NAME.{md,json}``.
+
 ``interface``: ``physics.pressure.interface = "density_weighted"`` against the paper's
 ``"mean"`` on ``scenes/two_fluids.toml`` (``--set`` changes it, e.g.
 ``--set materials[1].density=1.0`` for 1:1000): one simulation per setting, advanced
@@ -147,6 +153,54 @@ def cmd_revision(args) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------- formulation
+def cmd_formulation(a) -> int:
+    import numba
+
+    from sphsolid import api
+
+    numba.set_num_threads(a.threads)
+    info = C.machine_info(a.threads)
+    sides = {"A": [], "B": list(a.sets)}
+    sims = {}
+    for k, sets in sides.items():
+        sim = api.simulation(a.scene, sets + ["simulation.end_time=100.0"])
+        sim.advance_to(a.start)
+        sim.t_next_frame = 100.0
+        C.steps(sim, a.warmup)()
+        for name in sim.timers:
+            sim.timers[name] = 0.0
+        sims[k] = sim
+    t = C.alternate({k: sims[k].step for k in sides}, a.steps)
+    info = C.finish_machine(info)
+    res = {k: {"wall": spread([w for w, _ in v]), "cpu": spread([c for _, c in v]),
+               "moving": int(sims[k].state.n - sims[k].state.n_boundary),
+               "pass_wall_ms": {n: 1e3 * x / a.steps for n, x in sims[k].timers.items()}}
+           for k, v in t.items()}
+    ratio = {m: res["B"][m]["median_ms"] / res["A"][m]["median_ms"] for m in ("wall", "cpu")}
+    sets = " ".join("--set " + x for x in a.sets)
+    md = [f"# {Path(a.scene).stem}: {sets} against the scene as shipped", "",
+          f"`python benchmarks/ab.py formulation {a.scene} {sets} --start {a.start:g}` "
+          f"({a.threads} thread(s)): both advanced from rest to t = {a.start:g} s, "
+          f"{a.warmup} steps more, then {a.steps} steps of each, alternating; medians.", ""]
+    rows = [[k, res[k]["moving"], res[k]["wall"]["median_ms"], res[k]["cpu"]["median_ms"]]
+            for k in sides]
+    rows.append(["B / A", "", ratio["wall"], ratio["cpu"]])
+    md += C.md_table(["side", "moving particles", "step wall ms", "step CPU ms"], rows)
+    names = sorted(set(res["A"]["pass_wall_ms"]) | set(res["B"]["pass_wall_ms"]))
+    md += ["", "Wall time per step by pass [ms]:", ""]
+    md += C.md_table(["pass", "A", "B"], [[n, res["A"]["pass_wall_ms"].get(n, ""),
+                                           res["B"]["pass_wall_ms"].get(n, "")] for n in names])
+    md += [""] + C.machine_md(info)
+    print("\n".join(md))
+    if a.name:
+        args = {k: v for k, v in vars(a).items() if k != "func"}
+        out = C.write_results(a.name, {"machine": info, "args": args, "results": res,
+                                       "ratios": ratio}, "\n".join(md), a.out)
+        print(f"wrote {out / a.name}.md and .json")
+    return 0
+
+
 # --------------------------------------------------------------------------- interface
 def interface_sim(iface: str, sets: list[str], warmup: int):
     from sphsolid import api
@@ -220,7 +274,7 @@ def cmd_interface(a) -> int:
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="command", required=True,
-                         metavar="{setting,revision,interface}")
+                         metavar="{setting,revision,formulation,interface}")
 
     def restored_args(p):
         p.add_argument("scene")
@@ -251,6 +305,17 @@ def parser() -> argparse.ArgumentParser:
     restored_args(p)
     chunk_args(p)
     p.set_defaults(func=cmd_side)
+
+    p = sub.add_parser("formulation", help="a scene with --set overrides against as shipped")
+    p.add_argument("scene")
+    p.add_argument("--set", action="append", default=[], dest="sets", metavar="KEY=VALUE")
+    p.add_argument("--start", type=float, default=0.5, help="simulated seconds before timing")
+    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--steps", type=int, default=60, help="timed steps per side")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--out", default=None, help="results folder (default benchmarks/results)")
+    p.add_argument("--name", default=None, help="result file stem (default: print only)")
+    p.set_defaults(func=cmd_formulation)
 
     p = sub.add_parser("interface", help="density-weighted against mean interface pressure")
     p.add_argument("--threads", type=int, default=1)

@@ -14,8 +14,9 @@ makes the energy oscillate about its decay, so the rate is the least-squares slo
 log E over t in [0.2 s, end], a window of several acoustic periods.
 
 Variants: the paper's WCSPH with its default negative-pressure clamp, with signed pressure
-(``negative_pressure = "allow"``), and with the transport-velocity formulation (Adami et
-al. 2013, ``[physics.transport_velocity]``), each at H = 2 d (the paper's) and 3 d,
+(``negative_pressure = "allow"``), with the transport-velocity formulation (Adami et
+al. 2013, ``[physics.transport_velocity]``) and with the continuity density of delta-SPH
+(``[physics.delta_sph]``, signed pressure), each at H = 2 d (the paper's) and 3 d,
 d = L / 40, c = 10 U. For each: the rate against the analytic one, the wall seconds per
 simulated second and the steps.
 
@@ -75,9 +76,10 @@ negative_pressure = "{negative}"
 {extra}
 """
 
-#: name -> (negative_pressure, transport velocity on)
-FORMULATIONS = {"paper (clamp)": ("clamp", False), "paper (allow)": ("allow", False),
-                "transport velocity": ("allow", True)}
+#: name -> (negative_pressure, the formulation's scene table or "")
+FORMULATIONS = {"paper (clamp)": ("clamp", ""), "paper (allow)": ("allow", ""),
+                "transport velocity": ("allow", "[physics.transport_velocity]"),
+                "delta-SPH": ("allow", "[physics.delta_sph]")}
 
 
 def analytic_rate(nu: float = U * L / RE) -> float:
@@ -88,15 +90,18 @@ def analytic_rate(nu: float = U * L / RE) -> float:
 
 def simulate(per_L: int = 40, support_ratio: float = 3.0, negative: str = "allow",
              transport: bool = True, end_time: float = 1.0, nu: float = U * L / RE,
-             sample: float = 0.02, fit_from: float = 0.2) -> dict:
-    """One run: the kinetic energy every ``sample`` s and the fitted decay rate."""
+             sample: float = 0.02, fit_from: float = 0.2, table: str = None) -> dict:
+    """One run: the kinetic energy every ``sample`` s and the fitted decay rate.
+    ``table``: the formulation's scene table (default: the transport velocity's where
+    ``transport``, none otherwise)."""
     from sphsolid import api
 
     d = L / per_L
     layers = 8
     text = SCENE.format(end_time=end_time, d=d, support_ratio=support_ratio, L=L,
                         depth=layers * d, rho=RHO, nu=nu, c=10.0 * U, negative=negative,
-                        extra="[physics.transport_velocity]" if transport else "")
+                        extra=table if table is not None else
+                        ("[physics.transport_velocity]" if transport else ""))
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "taylor_green.toml"
         p.write_text(text)
@@ -165,8 +170,9 @@ def main(argv=None) -> int:
     info = C.machine_info(a.threads)
     runs = []
     for sr in (2.0, 3.0):
-        for name, (neg, tv) in FORMULATIONS.items():
-            r = simulate(support_ratio=sr, negative=neg, transport=tv, end_time=end)
+        for name, (neg, table) in FORMULATIONS.items():
+            r = simulate(support_ratio=sr, negative=neg, transport="transport" in table,
+                         end_time=end, table=table)
             r["name"] = name
             print(f"{name:20s} H={sr:g}d rate {r['rate']:.4f} ({r['rate_ratio']:.3f} of "
                   f"analytic), {r['wall_per_sim_s']:.1f} s wall per simulated s", flush=True)

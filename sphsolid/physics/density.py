@@ -10,6 +10,9 @@ Walls (Akinci et al. 2012) add ``rho0_i sum_b V_b W_ib`` in both models
 (docs/physics.md (Kernel and density)): a wall particle weighs as much as the fluid it
 stands in for. The sums include the particle itself (W(0)). The current volume is
 ``V_i = m_i / rho_i`` (Eq. (5): ``1/delta_i``).
+
+With ``[physics.delta_sph]`` the density is not summed but integrated in time by the
+continuity form of the same model (``density_delta_sph``), after each step's integration.
 """
 from __future__ import annotations
 

@@ -37,6 +37,8 @@ def test_steps_advances_by_n():
     (["revision", "HEAD~1", "scenes/duck_sink.toml", "/tmp/ds"], "cmd_revision"),
     (["side", "scenes/duck_sink.toml", "/tmp/ds", "--threads", "2"], "cmd_side"),
     (["interface", "--threads", "1"], "cmd_interface"),
+    (["formulation", "scenes/duck_sink.toml", "--set", "physics.delta_sph={}"],
+     "cmd_formulation"),
 ])
 def test_the_readme_commands_parse(argv, func):
     """Each subcommand that ``benchmarks/README.md`` names reaches its function; the
@@ -52,3 +54,24 @@ def test_an_unknown_setting_is_refused():
     (AB,) = bench_modules("ab")
     with pytest.raises(SystemExit):
         AB.parser().parse_args(["setting", "scenes/duck_sink.toml", "/tmp/ds", "fastmath"])
+
+
+def test_formulation_times_both_sides_and_writes_their_ratio(tmp_path):
+    """``formulation`` on a small tank: both sides step, B carries the override's pass,
+    and the results hold B / A."""
+    import json
+    from pathlib import Path
+
+    (AB,) = bench_modules("ab")
+    scene = Path(__file__).resolve().parents[2] / "scenes" / "hydrostatic_tank.toml"
+    rc = AB.main(["formulation", str(scene),
+                  "--set", "simulation.particle_spacing=0.04",
+                  "--set", "physics.delta_sph={}",
+                  "--set", 'physics.pressure.negative_pressure="allow"',
+                  "--start", "0.01", "--warmup", "2", "--steps", "4", "--threads", "1",
+                  "--out", str(tmp_path), "--name", "f"])
+    assert rc == 0
+    res = json.loads((tmp_path / "f.json").read_text())
+    assert "continuity_density" in res["results"]["B"]["pass_wall_ms"]
+    assert "continuity_density" not in res["results"]["A"]["pass_wall_ms"]
+    assert res["ratios"]["wall"] > 0.0

@@ -34,15 +34,20 @@ MARTIN_MOYCE = {
 }
 
 
-def test_dam_break_front_follows_martin_moyce():
+#: the continuity density with delta-SPH diffusion and signed pressure
+DELTA_SPH = ["physics.delta_sph={}", 'physics.pressure.negative_pressure="allow"']
+
+
+def test_dam_break_front_follows_martin_moyce(extra=()):
     """Front position within 15% of Martin & Moyce for T in [0.8, 3] and monotone.
 
     Quasi-2D slice of scenes/dam_break.toml (4 particles deep between glass walls),
-    a = 0.2 m, d = a/20. Measured: errors between -9% and +13% (alpha = 0.05)."""
+    a = 0.2 m, d = a/20. Measured: errors between -9% and +13% (alpha = 0.05); with
+    delta-SPH between -9% and +15%."""
     a, g = 0.2, 9.81
     d = 0.01
     sim = make_sim("dam_break.toml", ["container.upper=[1.0, 0.04, 0.6]",
-                                      "bodies[0].upper=[0.2, 0.04, 0.4]"])
+                                      "bodies[0].upper=[0.2, 0.04, 0.4]", *extra])
     scale = math.sqrt(2 * g / a)
     T, Z = [0.0], [1.0]
     s = sim.state
@@ -107,16 +112,17 @@ def test_two_fluids_interface_number_density_vs_standard():
 
 
 @pytest.mark.slow
-def test_hydrostatic_tank_pressure():
+def test_hydrostatic_tank_pressure(extra=()):
     """After the gravity ramp and settling, the time-averaged pressure is within 5% of
     rho0 g depth (relative to rho0 g H_w) over the middle 80% of the depth.
 
     scenes/hydrostatic_tank.toml at d = 0.0125 m (24 layers deep); averaged over
-    t = 2.5 .. 3.5 s. Measured: +2.8% (bottom bin) to +0.2% (top bin). At d = 0.02 m
+    t = 2.5 .. 3.5 s. Measured: +2.8% (bottom bin) to +0.2% (top bin); with delta-SPH
+    +3.4% to +0.2%. At d = 0.02 m
     (15 layers) the errors reach 2.7-4.6% depending on when the initial lattice collapses
     into a disordered packing, too close to the bound for a test."""
     rho0, g, Hw = 1000.0, 9.81, 0.3
-    sim = make_sim("hydrostatic_tank.toml", ["simulation.particle_spacing=0.0125"])
+    sim = make_sim("hydrostatic_tank.toml", ["simulation.particle_spacing=0.0125", *extra])
     s = sim.state
     edges = np.linspace(0.1 * Hw, 0.9 * Hw, 9)
     sums = np.zeros((len(edges) - 1, 2))
@@ -138,3 +144,15 @@ def test_hydrostatic_tank_pressure():
     print("hydrostatic errors by depth bin (bottom first):", np.round(err, 4))
     assert np.all(np.abs(err) < 0.05)
     assert np.all(np.isfinite(s.x[s.moving]))
+
+
+@pytest.mark.slow
+def test_hydrostatic_tank_pressure_with_delta_sph():
+    """The same tank and tolerance with the continuity density (physics/density_delta_sph.py)."""
+    test_hydrostatic_tank_pressure(DELTA_SPH)
+
+
+@pytest.mark.slow
+def test_dam_break_with_delta_sph():
+    """The same dam break and tolerance with the continuity density."""
+    test_dam_break_front_follows_martin_moyce(DELTA_SPH)
