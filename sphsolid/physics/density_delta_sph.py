@@ -39,8 +39,9 @@ or a solid's surface the density jumps by design, and walls carry no density.
 Time integration. The rate is taken after the integration, at the step's new positions
 and velocities (on the step's neighbour lists, as the transport velocity's push is), and
 ``rho_i += dt D rho_i``: the density moves with the positions, as the symplectic Euler step
-moves them. The diffusion's own stability limit, ``dt < h / (6 delta c)`` in 3-D, is
-``1/(2.4 delta)`` times the acoustic limit at CFL 0.4: it never binds for ``delta <= 0.4``.
+moves them. The diffusion, an explicit Laplacian of weight ``delta h c``, limits the step
+to ``h / (6 delta c)`` in 3-D (``density_diffusion`` in run.json's ``limited_by``), which
+is ``1/(2.4 delta)`` times the acoustic limit at CFL 0.4: it binds only for ``delta > 0.4``.
 
 A new particle (an emitter's) starts at its rest density; checkpoints carry the density.
 The clamp of negative pressure still applies if the scene sets it; with this density use
@@ -136,9 +137,12 @@ class ContinuityDensity(Pass):
     name = "continuity_density"
 
     def __init__(self, standard: bool, delta: float, h: float, c: float,
-                 stiffness_density: float, gravity, ramp: float, hydrostatic: bool):
+                 stiffness_density: float, gravity, ramp: float, hydrostatic: bool,
+                 c_max: float = 0.0):
         self.standard = bool(standard)
         self.c = float(c)
+        self.delta = float(delta)
+        self.c_max = max(float(c_max), self.c)  # the fastest material's sound speed
         # delta h c_i = (delta h) sqrt(c_i^2): the kernel takes delta h and each c_i^2
         self.delta_h = float(delta) * float(h)
         self.stiffness_density = float(stiffness_density)
@@ -165,6 +169,11 @@ class ContinuityDensity(Pass):
                         self.rate, ctx.box)
         advance_density(ctx.dt, s.n_boundary, s.mass, self.rate, s.density, s.volume)
 
+    def dt_limits(self, ctx, v_max, a_max):
+        if self.delta <= 0.0:
+            return ()
+        return (("density_diffusion", ctx.h / (6.0 * self.delta * self.c_max)),)
+
 
 def build(scene, asm):
     """The scene's continuity-density pass (``[physics.delta_sph]``)."""
@@ -173,6 +182,8 @@ def build(scene, asm):
     used = {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
     rho = [m.density for m in scene.materials if m.name in used]
     stiff = max(rho) if (pr.multiphase == "same_stiffness" and len(set(rho)) > 1) else 0.0
+    # with one stiffness the lightest material has the fastest sound, c sqrt(rho_max/rho)
+    c_max = asm.c * math.sqrt(max(rho) / min(rho)) if stiff > 0.0 else asm.c
     return ContinuityDensity(scene.simulation.density_model == "standard", ds.coefficient,
                              asm.H / 2.0, asm.c, stiff, scene.simulation.gravity,
-                             scene.simulation.gravity_ramp, ds.hydrostatic_correction)
+                             scene.simulation.gravity_ramp, ds.hydrostatic_correction, c_max)

@@ -8,6 +8,8 @@
 * A column at its hydrostatic density is left alone with Fourtakas et al.'s correction
   (its rate is round-off), and not without it (the free surface cuts the kernel).
 * A free-surface particle keeps its rest density (the summed one reads 12-15% below).
+* The diffusion limits the step to ``h / (6 delta c)``: below the acoustic limit only for
+  ``delta > 0.4``.
 * A run with it resumes bit for bit (the density is in the checkpoint), and the scene
   keys that conflict with it are refused (exit 3, naming the key).
 """
@@ -191,6 +193,18 @@ def test_a_free_surface_particle_keeps_its_rest_density(tmp_path):
     summed_top = summed(sim, "number_density", s.x)[top]
     assert summed_top.max() < 0.9 * 1000.0  # measured 850-880 kg/m^3 (cubic, H = 2 d)
     np.testing.assert_allclose(s.density[top], 1000.0, rtol=2e-3)
+
+
+@pytest.mark.parametrize("delta, binds", [(0.1, False), (1.0, True)])
+def test_the_diffusion_limits_the_step_when_strong(tmp_path, delta, binds):
+    sim = api.simulation(scene_file(tmp_path, extra=""), [f"physics.delta_sph.coefficient={delta}"])
+    p = pass_of(sim)
+    (name, value), = p.dt_limits(sim, 0.0, 0.0)
+    assert name == "density_diffusion"
+    assert value == pytest.approx(sim.h / (6.0 * delta * 15.0), rel=1e-12)
+    sim.t_next_frame = 1.0
+    sim.step()
+    assert (sim.dt_limit == "density_diffusion") == binds, sim.dt_limit
 
 
 def test_a_run_with_it_resumes_bit_for_bit(tmp_path):
