@@ -6,9 +6,9 @@ surface's radius sqrt(A / pi) from its plane sections between z = 0.20 and 0.36 
 relative residual, and the RMS left after a quadratic in z is taken out of it (the bands:
 one per emitted layer when the disc leaves whole). Tolerances, set from the issue's 3%
 target and the first-order convergence an SPH jet of 3 and 6 particles per radius can
-give: RMS at most 12% at d = 0.01 m (also for a nozzle of R = 0.04 m at 1.5 m/s) and 6%
-at d = 0.005 m, falling by at least 1.6x between them; bands at most 2% for the staggered
-pattern, at least 20% for layers.
+give: RMS at most 12% at d = 0.01 m (also for nozzles of R = 0.04 m at 1.5 m/s and
+0.035 m at 1 m/s) and 6% at d = 0.005 m, falling by at least 1.6x between them; bands at
+most 2% for the staggered pattern, at least 20% for layers.
 """
 from __future__ import annotations
 
@@ -65,12 +65,9 @@ def test_layers_show_their_bands_and_the_staggered_jet_converges():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
-    "a known limit (docs/validation.md (Falling jet)): at d = 0.01 m the nozzles of "
-    "R = 0.035 and 0.04 m widen past the buffer instead of thinning (RMS 24% at 0.04 m, "
-    "1.5 m/s; the same without the duck and at 1 m/s), while R = 0.03, 0.045 and 0.05 m "
-    "follow continuity within 3-10%; the cause is not found"))
-def test_a_wider_faster_jet_also_thins_by_continuity():
-    """Another nozzle (R = 0.04 m, 1.5 m/s): the same tolerances as at d = 0.01 m."""
-    rms, bands = jet_residuals(0.01, radius=0.04, speed=1.5, budget=20000)
+@pytest.mark.parametrize("radius, speed", [(0.04, 1.5), (0.035, 1.0)])
+def test_other_nozzles_also_thin_by_continuity(radius, speed):
+    """Other nozzles: the same tolerances as at d = 0.01 m. With a buffer of one support
+    radius these two widened as they fell (RMS 24% at 0.04 m, 1.5 m/s)."""
+    rms, bands = jet_residuals(0.01, radius=radius, speed=speed, budget=20000)
     assert rms < 0.12 and bands < 0.02, (rms, bands)
