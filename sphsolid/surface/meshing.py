@@ -56,7 +56,7 @@ class Settings:
     def as_dict(self) -> dict:
         return {"iso": self.iso, "grid": self.grid, "solids": self.solids,
                 "smoothing": self.smoothing, "normal_smoothing": self.normal_smoothing,
-                "kernel": "cubic", "version": 3}  # 3: smoothed fluid surfaces, wall contacts on the walls
+                "kernel": "cubic", "version": 4}  # 4: volume restoration bounded to d/2 per round
 
 
 @dataclass

@@ -187,9 +187,13 @@ def pieces_of(start, index):
 
 
 def restore_volumes(before: np.ndarray, after: np.ndarray, faces: np.ndarray,
-                    graph, movable=None, rounds: int = 2) -> np.ndarray:
+                    graph, movable=None, rounds: int = 2, max_offset=None) -> np.ndarray:
     """``after`` with each connected piece's ``movable`` vertices (default all) moved
-    along their normals until the piece has the volume it had in ``before``."""
+    along their normals until the piece has the volume it had in ``before``, by at most
+    ``max_offset`` [m] per round (default: no bound). The smoothing shrinks a piece by a
+    fraction of a particle spacing; a piece that would need more (most of it pinned to a
+    wall, or a sliver whose movable area is nearly nothing) keeps what it can take,
+    instead of sending its few free vertices far out of the fluid."""
     from .field import vertex_normals
 
     start, index = graph
@@ -201,6 +205,8 @@ def restore_volumes(before: np.ndarray, after: np.ndarray, faces: np.ndarray,
     for _ in range(rounds):
         have, area = _piece_volumes(x, faces, labels, pieces, movable)
         offset = np.where(area > 0, (want - have) / np.where(area > 0, area, 1.0), 0.0)
+        if max_offset is not None:
+            offset = np.clip(offset, -max_offset, max_offset)
         step = offset[labels][:, None] * vertex_normals(x, faces)
         x = x + np.where(movable[:, None], step, 0.0)
     return x
@@ -359,6 +365,7 @@ def smooth_surface(mesh, points, volumes, H: float, d: float, iterations: int,
         if pinned is not None:
             w = np.where(pinned, 0.0, w)
         v = restore_volumes(v, laplacian(v, mesh.faces, w, iterations, graph), mesh.faces,
-                            graph, None if pinned is None else ~np.asarray(pinned, bool))
+                            graph, None if pinned is None else ~np.asarray(pinned, bool),
+                            max_offset=0.5 * d)
     n = vertex_normals(v, mesh.faces) if iterations > 0 else mesh.normals
     return SurfaceMesh(v, mesh.faces, smooth_normals(n, mesh.faces, normal_iterations, graph))

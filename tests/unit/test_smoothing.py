@@ -18,8 +18,8 @@ import pytest
 
 from sphsolid.surface.field import SurfaceMesh, iso_surface, vertex_normals
 from sphsolid.surface.measure import components, normal_tilt, volume
-from sphsolid.surface.smoothing import (feature_weights, lattice_count, smooth_surface,
-                                        wall_contact)
+from sphsolid.surface.smoothing import (feature_weights, lattice_count, restore_volumes,
+                                        smooth_surface, vertex_graph, wall_contact)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "cli"))
 from test_mesh import sph_volumes as mesh_sph_volumes  # noqa: E402
@@ -151,3 +151,24 @@ def test_the_gather_uses_the_cubic_spline_and_the_neighbour_count():
     assert np.allclose(got[:, 1], want, rtol=1e-12, atol=0) and np.allclose(got[:, 0], 2 * want)
     count = _gather(q, p, np.zeros((1, 2)), *cells, H, 0)[:, 0]
     assert np.allclose(count, np.clip(1 - (r / H) ** 2, 0, None))
+
+
+def test_a_piece_that_cannot_take_its_volume_back_is_not_torn_apart():
+    """A ball whose vertices are all pinned but three, and whose smoothed copy lost 30% of
+    its volume: with ``max_offset`` the three move by at most that per round, where the
+    unbounded restoration would throw them many spacings out."""
+    g = np.arange(-8, 9) * D
+    b = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    x = b[np.linalg.norm(b, axis=1) <= 4 * D]
+    raw = iso_surface(x, sph_volumes(x), H, 0.35 * D)
+    centre = raw.vertices.mean(axis=0)
+    shrunk = centre + 0.9 * (raw.vertices - centre)  # 0.9^3: 27% less volume
+    graph = vertex_graph(raw.faces, len(raw.vertices))
+    movable = np.zeros(len(raw.vertices), bool)
+    movable[:3] = True
+    free = restore_volumes(raw.vertices, shrunk, raw.faces, graph, movable)
+    bounded = restore_volumes(raw.vertices, shrunk, raw.faces, graph, movable,
+                              max_offset=0.5 * D)
+    assert np.abs(free - shrunk).max() > 5 * D  # the failure the bound prevents
+    assert np.abs(bounded - shrunk).max() <= 2 * 0.5 * D + 1e-12  # two rounds
+    assert np.array_equal(bounded[~movable], shrunk[~movable])
