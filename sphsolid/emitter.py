@@ -28,18 +28,14 @@ the centre), across the jet direction. Two patterns (``[[emitters]] pattern``):
   discs. The pressure then keeps it on that radius: the ballistic inflow alone would
   close it too fast, and the fluid it squeezes pushes back.
 
-  The first two support radii 2H of the jet are an inflow buffer (as the open boundaries
-  of DualSPHysics, Tafuni et al. 2018, and SPHinXsys have): a particle there moves with the
+  The first support radius H of the jet is an inflow buffer (as the open boundaries of
+  DualSPHysics, Tafuni et al. 2018, and SPHinXsys have): a particle there moves with the
   steady jet's velocity ``w(s) e - (g_s / 2 w(s)) r_perp``, ``w(s) = sqrt(v^2 + 2 g_s
   s)`` at the distance s past the exit (divergence-free, and the exit velocity at s = 0),
   reset at the start of every step. The fluid past the buffer then has its full kernel
-  support upstream, and so do the buffer's own particles within H of its end; without a
-  buffer the jet's upstream end is a free surface, and any pressure of the jet below it
-  (the inflow squeezes the jet slightly before the pressure sets its radius) pushes it
-  back out of the nozzle. With a buffer of one H, nozzles of 3.5 and 4 d at d = 1 cm
-  left it faster than free fall and widened by up to 39% as they fell
-  (``tests/physics/test_jet.py``, docs/validation.md (Falling jet)); with 2H they follow
-  continuity.
+  support upstream; without it the jet's upstream end is a free surface, and any
+  pressure of the jet below it (the inflow squeezes the jet slightly before the pressure
+  sets its radius) pushes it back out of the nozzle.
 """
 from __future__ import annotations
 
@@ -127,8 +123,8 @@ class Emitter:
             (spec.max_particles // n) * n
         self.g0 = np.asarray(gravity, float)
         self.gravity_ramp = float(gravity_ramp)
-        # the buffer past the exit, 2H long (module docstring), staggered pattern only
-        self.buffer = 2.0 * float(support) if self.staggered else 0.0
+        # the buffer past the exit (module docstring), staggered pattern only
+        self.buffer = float(support) if self.staggered else 0.0
         self.centre = np.asarray(spec.center, float)
         self.emitted = 0
 
@@ -181,7 +177,7 @@ class Emitter:
         """Reset the velocities of the particles in the buffer to the steady jet's."""
         if self.buffer <= 0.0:
             return
-        reach = self.spec.radius + 0.25 * self.buffer  # R + H/2
+        reach = self.spec.radius + 0.5 * self.buffer
         n = state.n
         _hold_buffer(state.n_boundary, state.body[:n], state.x[:n], state.v[:n],
                      self.body_id, self.centre, self.direction, self.buffer, reach,

@@ -127,14 +127,14 @@ def test_exit_velocity_is_divergence_free():
 
 
 def test_buffer_particles_keep_the_steady_jet_velocity():
-    """Over the first 2H past the exit a particle moves with the steady jet's velocity
+    """Over the first H past the exit a particle moves with the steady jet's velocity
     w(s) e - (g_s / 2 w(s)) r_perp, whatever the fluid around it does."""
     d = 0.02
     scene = load_scene(SCENE, [f"simulation.particle_spacing={d}"])
     sim = Simulation(scene, assemble(scene, SCENE))
     sim.refresh_fields()
     e = sim.asm.emitters[0]
-    assert e.buffer == 2.0 * sim.asm.H
+    assert e.buffer == sim.asm.H
     sim.advance_to(0.2)
     s = sim.state
     n = s.n
