@@ -658,6 +658,7 @@ def test_time_step_cap_far_above_the_stable_step(tmp_path):
     assert "max" not in fig.limits
 
 
+@pytest.mark.slow  # validates every shipped scene and runs one: ~10 s of the default suite's 5 minutes
 def test_validate_and_run_name_the_key_for_the_failing_density_ratios(tmp_path, capsys):
     """The two cases that fail with the default keys (LIGHT_FLUID, LIGHT_SOLID above) are
     pointed out by ``sphsolid validate`` and ``sphsolid run`` with the key that fixes them;
