@@ -55,7 +55,11 @@ import numpy as np
 from numba import njit, prange
 
 from ..kernels import PAIR_FASTMATH, grad_factor, minimum_image
+from .body_force import ramped
 from .effect import Pass
+from .pressure_wcsph import multiphase_stiffness
+
+NO_GRAVITY = np.zeros(3)  # the hydrostatic correction off
 
 
 @njit(cache=True, parallel=True, fastmath=PAIR_FASTMATH)
@@ -153,8 +157,7 @@ class ContinuityDensity(Pass):
         self.c2 = np.zeros(0)
 
     def gravity(self, t: float) -> np.ndarray:
-        from .body_force import ramped
-        return ramped(self.g0, self.ramp, t) if self.hydrostatic else np.zeros(3)
+        return ramped(self.g0, self.ramp, t) if self.hydrostatic else NO_GRAVITY
 
     def run(self, ctx):
         s = ctx.state
@@ -178,12 +181,7 @@ class ContinuityDensity(Pass):
 def build(scene, asm):
     """The scene's continuity-density pass (``[physics.delta_sph]``)."""
     ds = scene.physics.delta_sph
-    pr = scene.physics.pressure
-    used = {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
-    rho = [m.density for m in scene.materials if m.name in used]
-    stiff = max(rho) if (pr.multiphase == "same_stiffness" and len(set(rho)) > 1) else 0.0
-    # with one stiffness the lightest material has the fastest sound, c sqrt(rho_max/rho)
-    c_max = asm.c * math.sqrt(max(rho) / min(rho)) if stiff > 0.0 else asm.c
+    stiff, c_max = multiphase_stiffness(scene, asm.c)
     return ContinuityDensity(scene.simulation.density_model == "standard", ds.coefficient,
                              asm.H / 2.0, asm.c, stiff, scene.simulation.gravity,
                              scene.simulation.gravity_ramp, ds.hydrostatic_correction, c_max)

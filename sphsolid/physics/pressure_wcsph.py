@@ -249,18 +249,30 @@ class PressureForceDensityWeighted(PressureForce):
                                         ctx.start, ctx.index, s.force, box=ctx.box)
 
 
+def used_materials(scene) -> set:
+    """The names of the materials the scene's bodies and emitters are made of."""
+    return {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
+
+
+def multiphase_stiffness(scene, c: float) -> tuple[float, float]:
+    """(``stiffness_density`` of :func:`equation_of_state`, the fastest sound speed [m/s]):
+    ``(0, c)`` where every material has the sound speed c; with ``multiphase =
+    "same_stiffness"`` and two or more densities, one stiffness ``rho_max c^2`` for all, so
+    the lightest material's sound speed is ``c sqrt(rho_max / rho_min)``, and it sets the
+    acoustic limit."""
+    used = used_materials(scene)
+    rho = [m.density for m in scene.materials if m.name in used]
+    if scene.physics.pressure.multiphase == "same_stiffness" and len(set(rho)) > 1:
+        return max(rho), c * math.sqrt(max(rho) / min(rho))
+    return 0.0, c
+
+
 def build(scene, asm, earlier):
     """The equation of state and the pressure force of the scene's materials."""
     pr = scene.physics.pressure
     c = asm.c
-    used = {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
-    rho = [m.density for m in scene.materials if m.name in used]
-    stiff, c_fast = 0.0, c
-    if pr.multiphase == "same_stiffness" and len(set(rho)) > 1:
-        # one stiffness rho_max c^2 for all: the lightest material's sound speed is
-        # c sqrt(rho_max / rho_min), and it sets the acoustic limit
-        stiff = max(rho)
-        c_fast = c * math.sqrt(max(rho) / min(rho))
+    used = used_materials(scene)
+    stiff, c_fast = multiphase_stiffness(scene, c)
     eos = EquationOfState(pr.eos, c, pr.tait_exponent, pr.negative_pressure == "clamp", stiff)
     fluid_rho = {m.density for m in scene.materials if m.name in used and m.kind == "fluid"}
     if pr.interface == "density_weighted" and len(fluid_rho) > 1:
