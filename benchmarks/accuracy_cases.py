@@ -540,6 +540,18 @@ def build_cases(quick: bool = False) -> list[dict]:
             for cfl in (0.2, 0.6):
                 C.append(_case(study, "cfl", cfl, d, [f"simulation.time_step.cfl={cfl}"], Q,
                                label=f"time_step.cfl={cfl}"))
+    # the implicit pressure (physics.pressure.model = "dfsph") at its default tolerances
+    # (0.01% each) and at ten times looser and tighter density tolerances (last again)
+    if not Q:
+        for study in ("hydrostatic", "dam_break", "two_fluids"):
+            d = shipped_d[study]
+            C.append(_case(study, "solver", "dfsph", d, ['physics.pressure.model="dfsph"'], Q,
+                           label="dfsph"))
+            for tol in (1e-3, 1e-5):
+                C.append(_case(study, "solver", f"dfsph {tol:g}", d,
+                               ['physics.pressure.model="dfsph"',
+                                f"physics.pressure.density_tolerance={tol}"], Q,
+                               label=f"dfsph, density_tolerance={tol:g}"))
     for i, c in enumerate(C):
         c["id"] = i
     return C

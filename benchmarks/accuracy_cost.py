@@ -9,7 +9,8 @@ The knobs: speed of sound (``physics.pressure.speed_factor``: density error), pa
 spacing, kernel (cubic vs mueller2003), ``support_ratio``, density model (number_density
 vs standard), surface-tension model (paper_eq10 vs mueller2003) and the time step's
 acoustic CFL number (``simulation.time_step.cfl``; ``--knob cfl`` runs those cases alone
-with the defaults beside them). Each case is measured
+with the defaults beside them), and the pressure solver (``--knob solver``: DFSPH,
+``physics.pressure.model = "dfsph"``, at three density tolerances). Each case is measured
 against an analytic or experimental reference (hydrostatic pressure, Martin & Moyce dam-break
 front, the two-fluid interface at rest, the cantilever's Euler-Bernoulli period, the
 droplet's Rayleigh period, the curvature of a relaxed static drop; see

@@ -3,6 +3,7 @@
     python benchmarks/paper_table.py                 # full: shipped scenes, 2 threads
     python benchmarks/paper_table.py --quick         # seconds-long smoke run (d = 2 cm)
     python benchmarks/paper_table.py --variant cfl06 # and side by side at CFL 0.6
+    python benchmarks/paper_table.py --variant dfsph # and side by side with DFSPH
     python benchmarks/paper_table.py --variant surface_tension  # the stream with sigma
     python benchmarks/paper_table.py --ab simulation.cell_order=false --name paper_table_ab
                                                      # and side by side with a setting
@@ -24,7 +25,9 @@ the B / A ratio per window pair measures the one change.
 
 ``--variant NAME`` runs one of the table's fixed variants (:data:`VARIANTS`), each written
 under its own name: ``cfl06`` is the shipped table side by side with
-``simulation.time_step.cfl=0.6`` (``paper_table_cfl06``); ``surface_tension`` is
+``simulation.time_step.cfl=0.6`` (``paper_table_cfl06``); ``dfsph`` the same with the
+implicit pressure, ``physics.pressure.model="dfsph"`` (``paper_table_dfsph``, its
+iterations per step in the side-by-side table); ``surface_tension`` is
 duck_stream with water's surface tension and the paper's model, the like-for-like row of
 the paper's stream (``paper_table_surface_tension``).
 
@@ -48,6 +51,7 @@ SCENE_NAMES = ("duck_stream", "duck_sink")
 #: ``paper_table_NAME``)
 VARIANTS = {
     "cfl06": {"ab": ["simulation.time_step.cfl=0.6"]},
+    "dfsph": {"ab": ['physics.pressure.model="dfsph"']},
     "surface_tension": {"scenes": ["duck_stream"],
                         "set": ["materials[0].surface_tension=0.0728",
                                 'physics.surface_tension.model="paper_eq10"']},
@@ -93,6 +97,8 @@ def time_window(sim, k: int, frames: int) -> dict:
     before = dict(sim.timers)
     co0 = sim.cell_order_seconds
     steps0, n0 = sim.steps, sim.state.n - sim.state.n_boundary
+    solves = [p for p in sim.passes if hasattr(p, "iterations")]  # implicit solves
+    its0 = [len(p.iterations) for p in solves]
     probe = C.speed_probe()  # the machine's phase just before this window
     tw = time.perf_counter()
     nstep_particles = 0
@@ -110,6 +116,8 @@ def time_window(sim, k: int, frames: int) -> dict:
         "ms_per_step": 1e3 * wall / max(steps, 1), "probe_ms": probe,
         # particle count can grow inside a frame (emitter): use the end-of-frame count
         "us_per_particle_step": 1e6 * wall / max(nstep_particles, 1),
+        "iterations_per_step": {p.name: sum(p.iterations[i0:]) / max(steps, 1)
+                                for p, i0 in zip(solves, its0)},
         "s_per_pass": {**{p: sim.timers[p] - before[p] for p in sim.timers},
                        "cell_order (frame start)": sim.cell_order_seconds - co0},
     }
@@ -125,6 +133,7 @@ def median_window(windows: list, frames: int) -> tuple[dict, dict]:
     cols = {key: w[key] for key in ("s_per_frame", "steps_per_frame", "ms_per_step",
                                     "us_per_particle_step")}
     cols["window"] = windows.index(w)
+    cols["iterations_per_step"] = w.get("iterations_per_step", {})
     return cols, {p: v / frames for p, v in w["s_per_pass"].items()}
 
 
@@ -211,11 +220,20 @@ def render(res: dict) -> str:
         rows = []
         for name, r in res["ab_scenes"].items():
             a, b = res["scenes"][name]["median"], r["median"]
+            its = "; ".join(f"{k.replace('_', ' ')} {v:.2f}"
+                            for k, v in b.get("iterations_per_step", {}).items()) or "-"
             rows.append([name, a["s_per_frame"], b["s_per_frame"], a["steps_per_frame"],
-                         b["steps_per_frame"], C.median(r["ratios"]),
+                         b["steps_per_frame"], its, C.median(r["ratios"]),
                          ", ".join(f"{x:.3f}" for x in r["ratios"])])
         L += C.md_table(["scene", "A s per frame", "B s per frame", "A steps per frame",
-                         "B steps per frame", "B / A (median)", "B / A per window pair"], rows)
+                         "B steps per frame", "B iterations per step", "B / A (median)",
+                         "B / A per window pair"], rows)
+        for name, r in res["ab_scenes"].items():
+            total = sum(r["s_per_frame_per_pass_median"].values()) or 1.0
+            L += ["", f"### {name} (B): seconds per frame by pass", ""]
+            L += C.md_table(["pass", "s per frame", "share"],
+                            [[p, v, f"{100 * v / total:.0f}%"]
+                             for p, v in r["s_per_frame_per_pass_median"].items()])
     return "\n".join(L)
 
 

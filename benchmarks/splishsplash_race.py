@@ -34,8 +34,12 @@ Same problem on both sides, built from ``scenes/dam_break.toml`` (and ``--set`` 
 Only the stepping is timed (not set-up, not the first step, which holds Numba's cache load
 and SPlisHSPlasH's deferred initialisation); steps are counted. The repeats are
 interleaved (sphsolid, peer, sphsolid, peer, ...) and the ratio is taken in each repeat,
-then the median. SPlisHSPlasH's DFSPH (its default divergence-free solver, larger steps)
-runs the same scene for context, in seconds per frame.
+then the median. Both DFSPHs (sphsolid's ``physics.pressure.model = "dfsph"`` and
+SPlisHSPlasH's) run the same scene at the same density tolerance (0.01%, SPlisHSPlasH's
+``maxError`` in per cent), iteration cap (100) and step (0.4 d / v_max, SPlisHSPlasH's
+``cflFactor`` 1, both capped at 5 ms), compared in seconds per frame; their divergence
+tolerances are each code's default (SPlisHSPlasH's 0.1% signed mean, sphsolid's 0.01%
+mean magnitude).
 
 Writes ``benchmarks/results/splishsplash_race.{md,json}``.
 """
@@ -94,14 +98,15 @@ def frame_list(end_time: float, fps: float) -> list[float]:
 # --------------------------------------------------------------------------------------
 # workers (run in subprocesses)
 # --------------------------------------------------------------------------------------
-def worker_sphsolid(problem: dict, threads: int) -> dict:
+def worker_sphsolid(problem: dict, threads: int, method: str = "wcsph") -> dict:
     import numba
 
     from sphsolid import api
 
     numba.set_num_threads(threads)
     t_setup = time.perf_counter()
-    sim = api.simulation(SCENE, problem["overrides"])
+    extra = ['physics.pressure.model="dfsph"'] if method == "dfsph" else []
+    sim = api.simulation(SCENE, problem["overrides"] + extra)
     scene = sim.scene
     setup = time.perf_counter() - t_setup
     s = sim.state
@@ -125,7 +130,10 @@ def worker_sphsolid(problem: dict, threads: int) -> dict:
         rec.append({"t": sim.t, "steps": fs, "wall_s": fw,
                     "front_m": float(s.x[s.moving, 0].max() + 0.5 * d)})
     steps = sim.steps - 1
-    return {"solver": "sphsolid WCSPH", "threads": numba.get_num_threads(),
+    solves = {p.name: sum(p.iterations) / max(sim.steps, 1)
+              for p in sim.passes if hasattr(p, "iterations")}
+    return {"solver": f"sphsolid {method.upper()}", "threads": numba.get_num_threads(),
+            "iterations_per_step": solves,
             "fluid_particles": s.n - s.n_boundary, "wall_particles": s.n_boundary,
             "setup_s": setup, "first_step_s": first, "steps_timed": steps, "wall_s": wall,
             "ms_per_step": 1e3 * wall / max(steps, 1), "simulated_s": sim.t,
@@ -162,9 +170,10 @@ def splash_scene(problem: dict, method: str, models_dir: str) -> dict:
                     "timeStepSize": problem["cfl"] * problem["h"] / problem["c"],
                     "WCSPH": {"stiffness": problem["rho0"] * problem["c"] ** 2,
                               "exponent": 1.0}})
-    else:  # SPlisHSPlasH's DFSPH with its own defaults for tolerances and CFL
+    else:  # SPlisHSPlasH's DFSPH at sphsolid's density tolerance, cap and flow CFL
         cfg.update({"simulationMethod": 4, "cflFactor": 1.0, "cflMaxTimeStepSize": 0.005,
-                    "timeStepSize": 0.001})
+                    "timeStepSize": 0.001, "maxError": 0.01, "maxIterations": 100,
+                    "enableDivergenceSolver": True})
     nu = problem["nu_physical"] + problem["nu_artificial"]
     return {
         "Configuration": cfg,
@@ -391,7 +400,7 @@ def render(res: dict) -> str:
         L += [f"SPlisHSPlasH {peer.get('version')} (`pysplishsplash`), run with "
               f"LD_PRELOAD={peer['gldispatch']}.", ""]
     rows = []
-    for key in ("sphsolid", "splash_wcsph", "splash_dfsph"):
+    for key in ("sphsolid", "splash_wcsph", "sphsolid_dfsph", "splash_dfsph"):
         s = res["summary"].get(key)
         if s is None:
             continue
@@ -405,14 +414,20 @@ def render(res: dict) -> str:
                      "µs per fluid particle-step", "steps", "s per frame",
                      f"front at t = {p['end_time']:g} s [m]"], rows)
     ratio = res.get("ratio")
-    if ratio:
+    if ratio and ratio.get("ms_per_step_median"):
         L += ["", f"**sphsolid / SPlisHSPlasH WCSPH, ms per step: {ratio['ms_per_step_median']:.2f}x**"
                   f" (per repeat: {', '.join(f'{x:.2f}' for x in ratio['ms_per_step_per_repeat'])});"
                   f" total stepping time: {ratio['wall_median']:.2f}x; steps: "
                   f"{ratio['steps_median']:.2f}x."]
-    if res["summary"].get("splash_dfsph") and "error" not in res["summary"]["splash_dfsph"]:
+    if ratio and ratio.get("dfsph_s_per_frame_median"):
+        L += ["", f"**sphsolid DFSPH / SPlisHSPlasH DFSPH, s per frame: "
+                  f"{ratio['dfsph_s_per_frame_median']:.2f}x** (per repeat: "
+                  f"{', '.join(f'{x:.2f}' for x in ratio['dfsph_s_per_frame_per_repeat'])}); "
+                  f"both at a density tolerance of 0.01% and a step of 0.4 d / v_max "
+                  f"(SPlisHSPlasH's CFL factor 1) capped at 5 ms."]
+    elif res["summary"].get("splash_dfsph") and "error" not in res["summary"]["splash_dfsph"]:
         s = res["summary"]["splash_dfsph"]
-        L += ["", f"For context, SPlisHSPlasH DFSPH (incompressible, its default tolerances and "
+        L += ["", f"SPlisHSPlasH DFSPH (incompressible, its default tolerances and "
                   f"CFL): {s['s_per_frame_median']:.3g} s per frame, "
                   f"{s['steps_median']:.0f} steps in {p['end_time']:g} s."]
     L += ["", "Wall particles differ by design: sphsolid puts 2 layers of Akinci particles "
@@ -429,7 +444,7 @@ def main(argv=None) -> int:
                     help="simulated seconds (default: the scene's, 1 s)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a dam_break.toml key (both solvers follow it)")
-    ap.add_argument("--no-dfsph", action="store_true", help="skip the DFSPH context run")
+    ap.add_argument("--no-dfsph", action="store_true", help="skip both DFSPH runs")
     ap.add_argument("--wall-gap", type=float, default=2.5,
                     help="SPlisHSPlasH: first fluid layer to wall surface, in particle radii")
     ap.add_argument("--quick", action="store_true", help="smoke run: d = 4 cm, 0.05 s simulated")
@@ -437,7 +452,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None)
     ap.add_argument("--name", default="splishsplash_race")
     # worker mode (internal)
-    ap.add_argument("--worker", choices=["sphsolid", "splash_wcsph", "splash_dfsph"],
+    ap.add_argument("--worker", choices=["sphsolid", "sphsolid_dfsph", "splash_wcsph",
+                                         "splash_dfsph"],
                     help=argparse.SUPPRESS)
     ap.add_argument("--problem", help=argparse.SUPPRESS)
     ap.add_argument("--result", help=argparse.SUPPRESS)
@@ -447,8 +463,9 @@ def main(argv=None) -> int:
     if args.worker:
         with open(args.problem) as f:
             problem = json.load(f)
-        if args.worker == "sphsolid":
-            res = worker_sphsolid(problem, args.threads)
+        if args.worker.startswith("sphsolid"):
+            res = worker_sphsolid(problem, args.threads,
+                                  "dfsph" if args.worker.endswith("dfsph") else "wcsph")
         else:
             res = worker_splash(problem, args.worker.split("_")[1], args.workdir)
         with open(args.result, "w") as f:
@@ -464,12 +481,17 @@ def main(argv=None) -> int:
     problem = describe(args.set, args.end_time)
     problem["splash_wall_gap_r"] = args.wall_gap
     peer = peer_status()
-    runs = {"sphsolid": [], "splash_wcsph": [], "splash_dfsph": []}
+    runs = {"sphsolid": [], "sphsolid_dfsph": [], "splash_wcsph": [], "splash_dfsph": []}
     with tempfile.TemporaryDirectory(prefix="sphsolid_race_") as wd:
         for rep in range(args.repeats):
             print(f"[race] repeat {rep + 1}/{args.repeats}: sphsolid", flush=True)
             runs["sphsolid"].append(run_worker("sphsolid", problem, args.threads, wd,
                                                timeout=args.timeout))
+            if not args.no_dfsph:
+                print(f"[race] repeat {rep + 1}/{args.repeats}: sphsolid DFSPH", flush=True)
+                runs["sphsolid_dfsph"].append(run_worker("sphsolid_dfsph", problem,
+                                                         args.threads, wd,
+                                                         timeout=args.timeout))
             if peer["missing"]:
                 continue
             pre = {"LD_PRELOAD": peer["gldispatch"]}
@@ -498,6 +520,14 @@ def main(argv=None) -> int:
         if nf != problem["fluid_particles"]:
             ratio["warning"] = (f"SPlisHSPlasH has {nf} fluid particles, sphsolid "
                                 f"{problem['fluid_particles']}")
+    dpairs = [(a, b) for a, b in zip(runs["sphsolid_dfsph"], runs["splash_dfsph"])
+              if "error" not in a and "error" not in b]
+    if dpairs:
+        per_frame = [(a["wall_s"] / max(len(a["frames"]), 1))
+                     / (b["wall_s"] / max(len(b["frames"]), 1)) for a, b in dpairs]
+        ratio = ratio or {}
+        ratio["dfsph_s_per_frame_per_repeat"] = per_frame
+        ratio["dfsph_s_per_frame_median"] = C.median(per_frame)
     res = {"study": "splishsplash_race", "quick": args.quick, "threads": args.threads,
            "repeats": args.repeats, "problem": problem, "peer": peer, "summary": summary,
            "ratio": ratio, "runs": runs, "machine": C.finish_machine(info)}

@@ -43,7 +43,7 @@ from .io.files import atomic_write
 from .state import FIELDS
 
 NAME = layout.CHECKPOINT
-FORMAT = 2  # 2: the particle field ``id`` (storage is renumbered in cell order)
+FORMAT = 3  # 2: the particle field ``id`` (storage is renumbered in cell order); 3: ``impulse``
 
 
 class CheckpointError(CommandError):

@@ -42,6 +42,14 @@ from .state import Kind
 from .step import Unstable, build_passes
 
 
+def iteration_note(rec: dict) -> str:
+    """The progress line's note on a frame's implicit solves: the mean sweeps per step of
+    each (``<solve>_iterations_mean`` in the frame's record), or nothing."""
+    its = [(k[:-len("_iterations_mean")].replace("_", " "), v) for k, v in rec.items()
+           if k.endswith("_iterations_mean")]
+    return ", ".join(f"{name} {v:.1f} it/step" for name, v in its)
+
+
 def frame_times(end_time: float, fps: float) -> list[float]:
     n = int(math.floor(end_time * fps + 1e-9))
     times = [k / fps for k in range(n + 1)]
@@ -269,6 +277,8 @@ class Simulation:
         self.clamp_count = 0
         self.open_clamp_count = 0
         self.outflow_count = 0
+        for p in self.passes:
+            rec.update(p.frame_record())
         return rec
 
 
@@ -460,7 +470,8 @@ class Run:
                 sim.advance_to(times[k])
                 self._frame(k)
                 if self.progress:
-                    self.progress.update(k, sim.t, sim.dt, sim.steps, final=(k == n))
+                    self.progress.update(k, sim.t, sim.dt, sim.steps, final=(k == n),
+                                         note=iteration_note(self.frames[-1]))
                 interrupt.check()  # a stop a library swallowed (io/interrupt.py)
         except Unstable as exc:
             self.status = "unstable"

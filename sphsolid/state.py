@@ -17,6 +17,8 @@ Attributes per particle, SI units:
 ``viscosity``   Pa s       dynamic viscosity mu_i of its material
 ``shift_v``     m/s        transport velocity less velocity, v~ - v (Adami et al. 2013;
                            0 unless ``[physics.transport_velocity]`` is on)
+``impulse``     Pa s       the DFSPH divergence-free solve's pressure impulse
+                           (``physics/pressure_dfsph.py``; 0 unless it is on)
 ``id``          1          stable id of a moving particle: how many moving particles
                            existed before it was made (walls: -1); frames list it
 ==============  =========  ====================================================
@@ -63,6 +65,7 @@ FIELDS = {
     "pressure": (FLOAT, ()),
     "viscosity": (FLOAT, ()),
     "shift_v": (FLOAT, (3,)),
+    "impulse": (FLOAT, ()),
     "id": (np.int32, ()),
 }
 

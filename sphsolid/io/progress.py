@@ -33,6 +33,7 @@ class Progress:
         self.rate = None  # simulated s per wall s, smoothed
         self.last = (self.t0, 0.0, 0)
         self.open_line = False  # a redrawn line not yet ended (terminal only)
+        self.width = 90  # the longest line drawn so far (terminal only)
 
     def start(self, t: float, steps: int) -> None:
         """Rates count from here: simulated time ``t`` and ``steps`` done now. A resumed
@@ -41,7 +42,8 @@ class Progress:
         steps per second)."""
         self.last = (time.perf_counter(), t, steps)
 
-    def update(self, frame: int, t: float, dt: float, steps: int, final: bool = False) -> None:
+    def update(self, frame: int, t: float, dt: float, steps: int, final: bool = False,
+               note: str = "") -> None:
         now = time.perf_counter()
         wall0, t_prev, steps_prev = self.last
         if now > wall0 and t > t_prev:
@@ -53,9 +55,10 @@ class Progress:
             return
         eta = (self.end - t) / self.rate if self.rate else float("nan")
         line = (f"frame {frame}/{self.n}  t={t:.4f}/{self.end:g} s  dt={dt:.2e} s  "
-                f"{sps:.0f} steps/s  ETA {_fmt_eta(eta)}")
+                f"{sps:.0f} steps/s  ETA {_fmt_eta(eta)}" + (f"  {note}" if note else ""))
         if self.tty:
-            self.stream.write("\r" + line.ljust(90) + ("\n" if final else ""))
+            self.width = max(self.width, len(line))
+            self.stream.write("\r" + line.ljust(self.width) + ("\n" if final else ""))
             self.stream.flush()
             self.open_line = not final
         elif final or now - self.last_print >= self.interval:
@@ -66,7 +69,7 @@ class Progress:
     def message(self, text: str) -> None:
         if not self.quiet:
             if self.tty:
-                self.stream.write("\r" + " " * 90 + "\r")
+                self.stream.write("\r" + " " * self.width + "\r")
                 self.open_line = False
             self.stream.write(text + "\n")
             self.stream.flush()

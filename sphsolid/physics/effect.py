@@ -102,6 +102,11 @@ class Pass:
         ``rule`` and ``h`` only."""
         return ()
 
+    def frame_record(self) -> dict:
+        """Figures this pass adds to each frame's record in run.json, for the steps since
+        the last frame (an implicit solve's iterations); it starts counting afresh."""
+        return {}
+
     def frame_fields(self, ctx) -> dict:
         """Extra per-particle fields (moving particles) this pass adds to each frame."""
         return {}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from .. import emitter
 from . import (artificial_viscosity_monaghan1992, body_force, density, elasticity_paper, hold,
-               integrator, neighbor_search, particle_shifting_lind2012, pressure_av_fused,
+               integrator, neighbor_search, pressure_dfsph, particle_shifting_lind2012, pressure_av_fused,
                pressure_wcsph, surface_tension_mueller2003, surface_tension_paper,
                transport_velocity_adami2013, viscosity_paper)
 
@@ -21,6 +21,7 @@ EFFECTS = (
     density.EFFECT,                      # density: for the pair effects
     body_force.EFFECT,                   # forces: the first; resets the accumulator
     pressure_wcsph.EFFECT,               # eos, forces
+    pressure_dfsph.EFFECT,               # forces (divergence), integrate (density)
     viscosity_paper.EFFECT,              # forces
     artificial_viscosity_monaghan1992.EFFECT,  # forces
     surface_tension_paper.EFFECT,        # forces

@@ -242,6 +242,7 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
         raise SceneError(file, "physics.transport_velocity",
                          "the transport velocity and [physics.particle_shifting] both keep "
                          "the particles ordered: use one of them")
+    _check_dfsph(file, scene)
     if scene.physics.delta_sph is not None:
         if scene.physics.pressure is None:
             raise SceneError(file, "physics.delta_sph", "the continuity density feeds the "
@@ -406,6 +407,31 @@ def _cross_check(scene: Scene, file, base_dir: Path) -> Scene:
     if ts.min >= ts.max:
         raise SceneError(file, "simulation.time_step.min", "must be below time_step.max")
     return dataclasses.replace(scene, bodies=tuple(bodies))
+
+
+def _check_dfsph(file, scene) -> None:
+    """DFSPH solves for the pressure: the WCSPH keys that shape the equation of state, and
+    the effects that need a pressure of their own, cannot go with it (exit 3)."""
+    pr = scene.physics.pressure
+    if pr is None or pr.model != "dfsph":
+        return
+    wcsph_only = {"eos": ("linear", "the equation of state is WCSPH's"),
+                  "multiphase": ("same_sound_speed", "the stiffness of each material is "
+                                                     "WCSPH's"),
+                  "interface": ("mean", "the pair pressure between two fluids is WCSPH's "
+                                        "Eq. (6) form"),
+                  "negative_pressure": ("clamp", "DFSPH's pressure is never negative")}
+    for key, (default, why) in wcsph_only.items():
+        if getattr(pr, key) != default:
+            raise SceneError(file, f"physics.pressure.{key}",
+                             f"{why}; model = \"dfsph\" solves for the pressure: remove the "
+                             f"key or use model = \"wcsph\"")
+    for other, why in (("delta_sph", "the density is summed each step for the solve"),
+                       ("transport_velocity", "it needs a background pressure of its own")):
+        if getattr(scene.physics, other) is not None:
+            raise SceneError(file, f"physics.{other}",
+                             f"[physics.{other}] does not work with physics.pressure.model = "
+                             f"\"dfsph\": {why}")
 
 
 def _check_periodic(file, scene) -> None:

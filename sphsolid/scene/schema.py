@@ -37,6 +37,8 @@ class TimeStep:
 
     cfl: float = param(0.4, doc="acoustic CFL number: dt <= cfl * h / (c + v_max), h = H/2",
                        lo=0.0, hi=1.0, lo_open=True)
+    flow_cfl: float = param(0.4, doc="dfsph's flow CFL number: dt <= flow_cfl * d / v_max, "
+                                     "d the particle spacing", lo=0.0, hi=1.0, lo_open=True)
     force_factor: float = param(0.25, doc="body-force limit: dt <= f * sqrt(h / a_max)",
                                 lo=0.0, hi=1.0, lo_open=True)
     viscous_factor: float = param(0.125, doc="viscous limit: dt <= f * h^2 / nu_max",
@@ -201,9 +203,22 @@ class Container:
 # --------------------------------------------------------------------------- physics
 @dataclass(frozen=True)
 class Pressure:
-    """WCSPH pressure, paper Eq. (6), with the EOS of the paper or Tait's."""
+    """The pressure: WCSPH, paper Eq. (6), with the EOS of the paper or Tait's, or DFSPH."""
 
-    model: str = param("wcsph", doc="pressure solver", choices=("wcsph",))
+    model: str = param("wcsph", doc="wcsph: the equation of state below (the paper); dfsph: "
+                       "an implicit divergence-free and constant-density solve each step "
+                       "(Bender & Koschier 2015, 2017; not in the paper)",
+                       choices=("wcsph", "dfsph"))
+    density_tolerance: float = param(
+        1e-4, doc="dfsph: the mean compression (rho* - rho0) / rho0 the constant-density "
+                  "solve stops at", lo=1e-7, hi=0.1)
+    divergence_tolerance: float = param(
+        1e-4, doc="dfsph: the mean density change per step |dt Drho/Dt| / rho0 the "
+                  "divergence-free solve stops at", lo=1e-7, hi=0.1)
+    max_iterations: int = param(
+        100, doc="dfsph: sweeps each solve may take; beyond them the constant-density "
+                 "solve halves the step, and stops the run (exit 4) below "
+                 "simulation.time_step.min", lo=2, hi=100000)
     eos: str = param("linear", doc="linear: P = k (rho - rho0) (paper); "
                                    "tait: P = B ((rho/rho0)^gamma - 1)",
                      choices=("linear", "tait"))
@@ -345,7 +360,8 @@ class DeltaSph:
 
 @dataclass(frozen=True)
 class Physics:
-    pressure: Optional[Pressure] = param(None, doc="[physics.pressure]: WCSPH pressure")
+    pressure: Optional[Pressure] = param(
+        None, doc="[physics.pressure]: the pressure (WCSPH, or DFSPH)")
     viscosity: Optional[Viscosity] = param(None, doc="[physics.viscosity]: Eq. (7)")
     artificial_viscosity: Optional[ArtificialViscosity] = param(
         None, doc="[physics.artificial_viscosity]")

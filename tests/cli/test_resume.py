@@ -330,19 +330,19 @@ def test_corrupt_or_truncated_checkpoint_is_refused(scene_path, short_run, capsy
 
 
 def test_checkpoint_of_an_older_format_is_refused(scene_path, short_run, capsys):
-    """A format-1 checkpoint (without the particle field ``id``) is refused by its format,
-    not called "not a sphsolid checkpoint"."""
+    """A format-2 checkpoint (without the particle field ``impulse``) is refused by its
+    format, not called "not a sphsolid checkpoint"."""
     ck = short_run / "checkpoint.npz"
     with np.load(ck) as z:
-        arrays = {k: z[k] for k in z.files if k != "state_id"}
+        arrays = {k: z[k] for k in z.files if k != "state_impulse"}
     meta = json.loads(arrays["meta"].tobytes().decode())
-    meta["format"] = 1
+    meta["format"] = 2
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     with open(ck, "wb") as fh:
         np.savez(fh, **arrays)
     before = snapshot(short_run)
     assert_refused(capsys, ["run", scene_path, "--out", short_run, "--quiet", "--resume"],
-                   str(ck), "checkpoint format 1 is not this version's (2)")
+                   str(ck), "checkpoint format 2 is not this version's (3)")
     assert snapshot(short_run) == before  # nothing was written
 
 

@@ -36,14 +36,16 @@ MARTIN_MOYCE = {
 
 #: the continuity density with delta-SPH diffusion and signed pressure
 DELTA_SPH = ["physics.delta_sph={}", 'physics.pressure.negative_pressure="allow"']
+DFSPH = ['physics.pressure.model="dfsph"']
 
 
-def test_dam_break_front_follows_martin_moyce(extra=()):
+def test_dam_break_front_follows_martin_moyce(extra=(), on_step=None):
     """Front position within 15% of Martin & Moyce for T in [0.8, 3] and monotone.
 
     Quasi-2D slice of scenes/dam_break.toml (4 particles deep between glass walls),
     a = 0.2 m, d = a/20. Measured: errors between -9% and +13% (alpha = 0.05); with
-    delta-SPH between -9% and +15%."""
+    delta-SPH between -9% and +15%; with DFSPH between -12% and +10%. ``on_step(sim)``
+    is called after every frame of 0.01 s."""
     a, g = 0.2, 9.81
     d = 0.01
     sim = make_sim("dam_break.toml", ["container.upper=[1.0, 0.04, 0.6]",
@@ -53,6 +55,8 @@ def test_dam_break_front_follows_martin_moyce(extra=()):
     s = sim.state
     for k in range(1, 33):
         sim.advance_to(k * 0.01)
+        if on_step is not None:
+            on_step(sim)
         T.append(sim.t * scale)
         Z.append((s.x[s.moving, 0].max() + 0.5 * d) / a)  # leading particle's far edge
     assert np.all(np.diff(Z) >= -1e-9), "front must not recede"
@@ -118,7 +122,7 @@ def test_hydrostatic_tank_pressure(extra=()):
 
     scenes/hydrostatic_tank.toml at d = 0.0125 m (24 layers deep); averaged over
     t = 2.5 .. 3.5 s. Measured: +2.8% (bottom bin) to +0.2% (top bin); with delta-SPH
-    +3.4% to +0.2%. At d = 0.02 m
+    +3.4% to +0.2%; with DFSPH -1.9% to +1.5%. At d = 0.02 m
     (15 layers) the errors reach 2.7-4.6% depending on when the initial lattice collapses
     into a disordered packing, too close to the bound for a test."""
     rho0, g, Hw = 1000.0, 9.81, 0.3
@@ -150,6 +154,36 @@ def test_hydrostatic_tank_pressure(extra=()):
 def test_hydrostatic_tank_pressure_with_delta_sph():
     """The same tank and tolerance with the continuity density (physics/density_delta_sph.py)."""
     test_hydrostatic_tank_pressure(DELTA_SPH)
+
+
+@pytest.mark.slow
+def test_hydrostatic_tank_pressure_with_dfsph():
+    """The same tank and tolerance with the implicit pressure (physics/pressure_dfsph.py),
+    at its default tolerances."""
+    test_hydrostatic_tank_pressure(DFSPH)
+
+
+@pytest.mark.slow
+def test_dam_break_with_dfsph():
+    """The same dam break and tolerance with the implicit pressure; every step's
+    constant-density solve ends within its tolerance, and the summed density at the start
+    of every step is within the 1% that WCSPH's speed of sound is chosen for (measured:
+    at most 0.083% mean compression, 8 times the solve's 0.01%: the linear prediction)."""
+    solve_errors, compression = [], []
+
+    def record(sim):
+        for p in sim.passes:
+            if p.name == "density_solve":
+                solve_errors.extend(p.errors)
+                p.errors.clear()
+            if p.name == "divergence_solve":
+                compression.extend(p.compression)
+                p.compression.clear()
+
+    test_dam_break_front_follows_martin_moyce(DFSPH, on_step=record)
+    assert len(solve_errors) > 100
+    assert max(solve_errors) <= 1e-4  # physics.pressure.density_tolerance's default
+    assert max(compression) < 0.01
 
 
 @pytest.mark.slow

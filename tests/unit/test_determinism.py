@@ -196,7 +196,9 @@ def run(path, threads: int, steps: int = STEPS):
         asm = assemble(scene, path)
         x_start = asm.state.x.copy()
         sim = Simulation(scene, asm)
-        assert set(sim.pass_names) >= {"pressure_and_artificial_viscosity", "viscosity"}
+        names = set(sim.pass_names)
+        assert "viscosity" in names
+        assert names & {"pressure_and_artificial_viscosity", "density_solve"}
         sim.t_next_frame = scene.simulation.end_time  # no frame inside the steps
         sim.refresh_fields()
         for _ in range(steps):
@@ -287,6 +289,22 @@ def test_emitter_and_elastic_body_thread_count_and_repeat(jet_path, tmp_path):
     # the jet reached the block (its top is at z = 0.08 m)
     jet = ref["x"][ref["nb"] + 144:]
     assert jet[:, 2].min() < 0.09, jet[:, 2].min()
+    for n, res in results.items():
+        assert_identical(ref, res)
+    assert_identical(ref, again)
+
+
+def test_dfsph_thread_count_and_repeat(tmp_path):
+    """The jet on the elastic block with the implicit pressure (``model = "dfsph"``: its
+    convergence tests sum the errors of all particles): 1 and 2 threads (and all cores),
+    and 2 threads twice, give identical particles."""
+    path = tmp_path / "jet_dfsph.toml"
+    path.write_text(JET.replace('eos = "linear"', 'model = "dfsph"'), encoding="utf-8")
+    counts = thread_counts()
+    results = runs(path, counts, tmp_path / "a", JET_STEPS // 2)
+    again = runs(path, [2], tmp_path / "b", JET_STEPS // 2)[2]
+    ref = results[1]
+    assert ref["emitted"] > 0 and np.abs(ref["pressure"][ref["nb"]:]).max() > 0.0
     for n, res in results.items():
         assert_identical(ref, res)
     assert_identical(ref, again)
