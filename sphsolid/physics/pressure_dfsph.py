@@ -83,8 +83,20 @@ from ..kernels import PAIR_FASTMATH, grad_factor, minimum_image
 from .density import DENSITY_MODELS, NUMBER_DENSITY
 from .effect import Buffers, Effect, Pass, Unstable
 
+#: the pair gradients the sweeps reuse are stored in single precision: the sweeps stream
+#: them from memory twice each, and the force and the rate read the same stored values,
+#: so the force stays the rate's exact adjoint (the diagonal, made in double precision,
+#: differs from theirs by about 1e-7)
+GRAD_DTYPE = np.float32
 #: the relaxation of the Jacobi sweeps (SPlisHSPlasH's DFSPH uses 0.5)
 OMEGA = 0.5
+#: the fewest sweeps each step applies, whatever the warm start's error: the constant-
+#: density solve's (SPlisHSPlasH's minimum of two) and the divergence solve's. Without
+#: them a warm start within tolerance is kept as it is, and the pressure drifts in the
+#: smooth modes the mean error hardly sees (measured: the hydrostatic tank's bins at up to
+#: +6.2% without them, -2.6 .. -0.5% with them; the test's bound is 5%)
+MIN_SWEEPS = 2
+MIN_SWEEPS_DIVERGENCE = 1
 #: a particle with at least this share of a full lattice's neighbours is surrounded: its
 #: divergence impulse is signed (SPlisHSPlasH's 20 neighbours of 33 at H = 2 d in 3-D)
 SURROUNDED = 0.6
@@ -247,7 +259,7 @@ class DfsphSolves:
         self.omega = OMEGA
         self.buf = Buffers(acc=(3,), total=(3,), scale=(), dp=())  # walls first
         self.work = Buffers(diag=(), count=(), base=(), rate=(), target=(), err=())
-        self.grad = np.zeros((3, 0))
+        self.grad = np.zeros((3, 0), dtype=GRAD_DTYPE)
         self.step = -1  # the step whose positions ``grad``, ``diag`` and ``count`` are of
 
     def moving_work(self, s):
@@ -263,7 +275,7 @@ class DfsphSolves:
         s = ctx.state
         nnz = int(ctx.start[-1])
         if self.grad.shape[1] < nnz:
-            self.grad = np.zeros((3, int(1.25 * nnz) + 1))
+            self.grad = np.zeros((3, int(1.25 * nnz) + 1), dtype=GRAD_DTYPE)
         pair_gradients(self.model, ctx.kernels.gradient, ctx.H, s.n_boundary, s.x, s.mass,
                        s.rest_density, s.density, s.volume, ctx.start, ctx.index, ctx.box,
                        self.grad, w.diag, w.count, b.scale)
@@ -288,10 +300,10 @@ class DfsphSolves:
         pressure_acceleration(self.model, s.n_boundary, s.mass, s.rest_density, s.volume,
                               b.scale, p, ctx.start, ctx.index, self.grad, b.acc)
 
-    def sweep(self, ctx, p, u, dt, signed, tolerance, w, b):
+    def sweep(self, ctx, p, u, dt, signed, tolerance, least, w, b):
         """Jacobi sweeps on ``p``, applied to the velocities ``u`` (``u += dt a(dp)``) as
         Bender & Koschier apply theirs, until the mean error of the density predicted
-        from ``u`` is at most ``tolerance``; returns (sweeps, mean error), sweeps negated
+        from ``u`` is at most ``tolerance`` after at least ``least`` sweeps; returns (sweeps, mean error), sweeps negated
         where the cap was reached first. ``w.base`` holds the density (or 0, for the
         divergence, whose base is the change over one step) and ``w.target`` what the
         prediction ``base + dt R(u)`` must reach; ``b.total`` sums the acceleration of
@@ -306,7 +318,7 @@ class DfsphSolves:
                           self.surrounded, signed, p, b.dp, w.err, s.rest_density,
                           self.omega)
             err = float(w.err.sum()) / m if m else 0.0
-            if err <= tolerance:
+            if err <= tolerance and it >= least:
                 p[nb:] -= b.dp[nb:]  # converged before this sweep: it is not applied
                 return max(it, 1), err
             if it == self.max_iterations:
@@ -401,7 +413,8 @@ class DivergenceSolve(_Solve):
         q[nb:] /= dt
         sv.drop_warm_start(q, w)
         sv.apply(ctx, q, s.v, dt, b)
-        it, err = sv.sweep(ctx, q, s.v, dt, True, self.tolerance, w, b)
+        it, err = sv.sweep(ctx, q, s.v, dt, True, self.tolerance, MIN_SWEEPS_DIVERGENCE, w,
+                           b)
         if it < 0:  # kept, and the run goes on (module docstring)
             self.capped += 1
         self.iterations.append(abs(it))
@@ -439,7 +452,8 @@ class DensitySolve(_Solve):
             vstar = s.v.copy()
             vstar[nb:] += dt * other
             sv.apply(ctx, s.pressure, vstar, dt, b)
-            it, err = sv.sweep(ctx, s.pressure, vstar, dt, False, self.tolerance, w, b)
+            it, err = sv.sweep(ctx, s.pressure, vstar, dt, False, self.tolerance,
+                               MIN_SWEEPS, w, b)
             if it > 0:
                 break
             if 0.5 * dt < ctx.rule.min:

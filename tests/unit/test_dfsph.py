@@ -108,7 +108,7 @@ class Operators:
                         s.rest_density, self.vol, self.start, self.index, self.rho)
         self.rho[:s.n_boundary] = s.rest_density[:s.n_boundary]
         m = s.n - s.n_boundary
-        self.grad = np.zeros((3, int(self.start[-1])))
+        self.grad = np.zeros((3, int(self.start[-1])), dtype=dfsph.GRAD_DTYPE)
         self.diag = np.zeros(m)
         self.count = np.zeros(m)
         self.scale = np.zeros(s.n)
@@ -179,7 +179,7 @@ def test_the_force_is_the_adjoint_of_the_rate_and_the_diagonal_is_exact(tmp_path
     for q in rng.choice(s.n - nb, 25, replace=False):
         e = np.zeros(s.n)
         e[nb + q] = 1.0
-        assert -ops.rate(ops.acceleration(e))[q] == pytest.approx(ops.diag[q], rel=1e-9)
+        assert -ops.rate(ops.acceleration(e))[q] == pytest.approx(ops.diag[q], rel=1e-6)
 
 
 def test_the_force_conserves_momentum(tmp_path):
