@@ -122,7 +122,7 @@ def test_hydrostatic_tank_pressure(extra=()):
 
     scenes/hydrostatic_tank.toml at d = 0.0125 m (24 layers deep); averaged over
     t = 2.5 .. 3.5 s. Measured: +2.8% (bottom bin) to +0.2% (top bin); with delta-SPH
-    +3.4% to +0.2%; with DFSPH -1.9% to +1.5%. At d = 0.02 m
+    +3.4% to +0.2%; with DFSPH -3.1% to +0.3%. At d = 0.02 m
     (15 layers) the errors reach 2.7-4.6% depending on when the initial lattice collapses
     into a disordered packing, too close to the bound for a test."""
     rho0, g, Hw = 1000.0, 9.81, 0.3
