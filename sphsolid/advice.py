@@ -134,7 +134,8 @@ def run_end_notes(frames: list, n_moving: int, container: str) -> list[tuple[str
 
 def density_ratio_notes(scene) -> list[str]:
     pr = scene.physics.pressure
-    if pr is None:
+    if pr is None or pr.model != "wcsph":
+        # the keys these notes name are WCSPH's (DFSPH refuses them)
         return []
     used = {b.material for b in scene.bodies} | {e.material for e in scene.emitters}
     mats = [m for m in scene.materials if m.name in used]

@@ -65,7 +65,10 @@ def cmd_validate(args) -> int:
         print(f"  emitter {spec.name!r:<11s} {spec.pattern:<9s} {n:3d} sites, "
               f"{flux:.4g} kg/s ({n / e.period:.4g} particles/s), {e.budget} particles "
               f"by t ~ {spec.start + full:.4g} s")
-    if asm.c is not None:
+    if asm.c is not None and scene.physics.pressure.model == "dfsph":
+        print(f"speed of sound   c = {asm.c:.4g} m/s ({asm.c_source}): the artificial "
+              f"viscosity's; DFSPH solves for the pressure")
+    elif asm.c is not None:
         print(f"speed of sound   c = {asm.c:.4g} m/s ({asm.c_source}); "
               f"linear EOS k = c^2 = {asm.c ** 2:.4g} m^2/s^2")
     else:

@@ -473,7 +473,7 @@ class DensitySolve(_Solve):
         s.force[nb:] += s.mass[nb:, None] * b.total[nb:]
 
     def dt_limits(self, ctx, v_max, a_max):
-        limits = [("pressure_solve", self.cap)]
+        limits = [("pressure_solve", self.cap)] if math.isfinite(self.cap) else []
         if v_max > 0.0:
             limits.append(("flow_cfl", ctx.rule.flow_cfl * self.d / v_max))
         return tuple(limits)

@@ -293,3 +293,18 @@ def test_the_step_is_the_flow_cfl_not_the_acoustic_limit(tmp_path):
     assert limits["flow_cfl"] == pytest.approx(0.4 * 0.02 / 2.0)
     every = {name for p in sim.passes for name, _ in p.dt_limits(sim.ctx, 2.0, 9.81)}
     assert "acoustic_cfl" not in every
+
+
+def test_no_note_names_a_key_it_refuses(tmp_path):
+    """The density-ratio notes name WCSPH's keys (``interface``, ``multiphase``), which
+    DFSPH refuses: with it they are not given."""
+    from sphsolid.advice import scene_notes
+
+    text = SCENE.format(model="number_density", container="box").replace(
+        'kind = "solid"\ndensity = 2500.0\nyoungs_modulus = 1e5', "density = 1.0").replace(
+        "[physics.elasticity]\n", "")
+    p = tmp_path / "air.toml"
+    p.write_text(text)
+    assert scene_notes(api.load_scene(p)) == []
+    wcsph = api.load_scene(p, ['physics.pressure.model="wcsph"'])
+    assert any("density_weighted" in n for n in scene_notes(wcsph))
