@@ -42,9 +42,8 @@ tests/physics/test_validation.py's dam-break slab (four particles between glass 
 the sweeps diverge after about 100 iterations at every relaxation tried (0.25, 0.5).
 
 **Sweeps.** Both solves are relaxed Jacobi iterations, ``P_i <- P_i + omega (rho*_i -
-rho0_i) / (dt^2 K_i)`` with ``omega = 0.5``, as SPlisHSPlasH's DFSPH iterates (its
-``pressureSolveIteration``). ``K_i`` is the exact diagonal of ``-A / dt^2`` for this force
-and density (``J M^-1 J^T S``'s),
+rho0_i) / (dt^2 K_i)`` with ``omega = 0.5``, as SPlisHSPlasH's DFSPH iterates. ``K_i``
+is the exact diagonal of ``-A / dt^2`` for this force and density (``J M^-1 J^T S``'s),
 
     K_i = |D_i|^2 / rho_i^2 + (m_i / rho_i^2) sum_j c_ij^2 |grad W_ij|^2 / m_j,
     D_i = d rho_i / d x_i = sum_j c_ij grad W_ij + rho0_i sum_b V_b grad W_ib,
@@ -52,11 +51,14 @@ and density (``J M^-1 J^T S``'s),
 Bender & Koschier's factor ``alpha_i`` (``rho_i / alpha_i``) for this density and force.
 The pressure is clamped at zero, so that a free surface, where the kernel deficiency gives
 ``rho < rho0``, bears none. The divergence impulse is signed where a particle is
-surrounded (at least 60% of a full lattice's neighbours, SPlisHSPlasH's 20 of 33) and
-clamped at zero elsewhere, as Bender & Koschier correct only compression for particles
-with few neighbours. Both solves start from the last step's values (warm start, kept in
-the state's ``pressure`` and ``impulse`` fields, so a resumed run continues bit for bit),
-except for particles that are not surrounded, which start from zero.
+surrounded (at least 60% of a full lattice's neighbours: 20 of 33 at H = 2 d, the count
+below which SPlisHSPlasH skips a particle's divergence) and clamped at zero elsewhere, so
+that the solve removes expansion as well as compression inside the fluid and only
+compression near a surface (SPlisHSPlasH's DFSPH corrects compression only, everywhere,
+and nothing at particles with fewer than 20 neighbours). Both solves start from the last
+step's values (warm start, kept in the state's ``pressure`` and ``impulse`` fields, so a
+resumed run continues bit for bit), except for particles that are not surrounded, which
+start from zero.
 
 **Convergence.** A solve stops after at least two sweeps (one for the divergence solve)
 once its mean error over the moving particles is at most its tolerance: the compression
@@ -94,11 +96,12 @@ OMEGA = 0.5
 #: density solve's (SPlisHSPlasH's minimum of two) and the divergence solve's. Without
 #: them a warm start within tolerance is kept as it is, and the pressure drifts in the
 #: smooth modes the mean error hardly sees (measured: the hydrostatic tank's bins at up to
-#: +6.2% without them, -2.6 .. -0.5% with them; the test's bound is 5%)
+#: +6.2% without them, -3.1 .. +0.3% with them; the test's bound is 5%)
 MIN_SWEEPS = 2
 MIN_SWEEPS_DIVERGENCE = 1
 #: a particle with at least this share of a full lattice's neighbours is surrounded: its
-#: divergence impulse is signed (SPlisHSPlasH's 20 neighbours of 33 at H = 2 d in 3-D)
+#: divergence impulse is signed (20 of 33 at H = 2 d in 3-D: the count below which
+#: SPlisHSPlasH leaves a particle out of its divergence solve)
 SURROUNDED = 0.6
 
 
