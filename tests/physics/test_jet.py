@@ -48,6 +48,7 @@ def jet_residuals(d: float, pattern: str = "staggered", budget: int = 6700,
     return float(np.sqrt(np.mean(res ** 2))), float(np.sqrt(np.mean(bands ** 2)))
 
 
+@pytest.mark.slow  # 12 s of the default suite's 5 minutes
 def test_jet_thins_by_continuity_without_bands():
     rms, bands = jet_residuals(0.01)
     assert rms < 0.12 and bands < 0.02, (rms, bands)

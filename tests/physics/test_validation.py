@@ -39,6 +39,7 @@ DELTA_SPH = ["physics.delta_sph={}", 'physics.pressure.negative_pressure="allow"
 DFSPH = ['physics.pressure.model="dfsph"']
 
 
+@pytest.mark.slow  # 20 s of the default suite's 5 minutes
 def test_dam_break_front_follows_martin_moyce(extra=(), on_step=None):
     """Front position within 15% of Martin & Moyce for T in [0.8, 3] and monotone.
 
@@ -95,6 +96,7 @@ def _interface_run(model: str):
     return vmax, vrms, shift / d
 
 
+@pytest.mark.slow  # 15 s of the default suite's 5 minutes
 def test_two_fluids_interface_number_density_vs_standard():
     """1:10 layered fluids at rest (docs/validation.md (Two fluids)). With Eq. (5) the interface
     stays put and speeds stay small; with Eq. (1) the light particles at the interface read

@@ -119,6 +119,7 @@ alpha = 0.05
 [physics.elasticity]
 """
 JET_STEPS = 200
+DFSPH_STEPS = 40  # DFSPH's steps are several times the cost; 40 reach the block
 
 
 # A water block thrown at 1 m/s through the open x = 0.2 m face of a floor container:
@@ -301,8 +302,8 @@ def test_dfsph_thread_count_and_repeat(tmp_path):
     path = tmp_path / "jet_dfsph.toml"
     path.write_text(JET.replace('eos = "linear"', 'model = "dfsph"'), encoding="utf-8")
     counts = thread_counts()
-    results = runs(path, counts, tmp_path / "a", JET_STEPS // 2)
-    again = runs(path, [2], tmp_path / "b", JET_STEPS // 2)[2]
+    results = runs(path, counts, tmp_path / "a", DFSPH_STEPS)
+    again = runs(path, [2], tmp_path / "b", DFSPH_STEPS)[2]
     ref = results[1]
     assert ref["emitted"] > 0 and np.abs(ref["pressure"][ref["nb"]:]).max() > 0.0
     for n, res in results.items():
