@@ -24,7 +24,6 @@ MEASURED = ("status", "error", "steps", "simulated_s", "moving_particles", "ligh
             "interface_shift_d", "max_density_error")
 
 
-@pytest.mark.slow  # 13 s of the default suite's 5 minutes
 def test_dask_cluster_and_process_pool_agree():
     distributed = pytest.importorskip("dask.distributed")
     A, cases = _tiny_cases()

@@ -152,7 +152,6 @@ def test_results_do_not_depend_on_the_storage_order(tmp_path):
     assert np.abs(by_id(on, "v")).max() > 1.0  # the jet is falling and spreading
 
 
-@pytest.mark.slow  # 11 s of the default suite's 5 minutes
 def test_frames_list_particles_by_id(tmp_path):
     p = scene_file(tmp_path, True)
     out = tmp_path / "out"

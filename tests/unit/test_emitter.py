@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from sphsolid.assemble import assemble
 from sphsolid.emitter import Emitter
@@ -18,7 +17,6 @@ from sphsolid.simulation import Simulation
 SCENE = Path(__file__).resolve().parents[2] / "scenes" / "duck_stream.toml"
 
 
-@pytest.mark.slow  # 24 s of the default suite's 5 minutes
 def test_layered_emitter_rate_budget_and_no_recompilation():
     d = 0.02
     scene = load_scene(SCENE, [f"simulation.particle_spacing={d}", "emitters[0].max_particles=200",
