@@ -259,7 +259,6 @@ class DfsphSolves:
         self.model = model
         self.max_iterations = int(max_iterations)
         self.surrounded = math.ceil(SURROUNDED * full_count)
-        self.omega = OMEGA
         self.buf = Buffers(acc=(3,), total=(3,), scale=(), dp=())  # walls first
         self.work = Buffers(diag=(), count=(), base=(), rate=(), target=(), err=())
         self.grad = np.zeros((3, 0), dtype=GRAD_DTYPE)
@@ -306,8 +305,8 @@ class DfsphSolves:
     def sweep(self, ctx, p, u, dt, signed, tolerance, least, w, b):
         """Jacobi sweeps on ``p``, applied to the velocities ``u`` (``u += dt a(dp)``) as
         Bender & Koschier apply theirs, until the mean error of the density predicted
-        from ``u`` is at most ``tolerance`` after at least ``least`` sweeps; returns (sweeps, mean error), sweeps negated
-        where the cap was reached first. ``w.base`` holds the density (or 0, for the
+        from ``u`` is at most ``tolerance`` after at least ``least`` sweeps; returns
+        (sweeps, mean error), sweeps negated where the cap was reached first. ``w.base`` holds the density (or 0, for the
         divergence, whose base is the change over one step) and ``w.target`` what the
         prediction ``base + dt R(u)`` must reach; ``b.total`` sums the acceleration of
         the sweeps' changes."""
@@ -318,8 +317,7 @@ class DfsphSolves:
         for it in range(self.max_iterations + 1):
             self.rate(ctx, u, w.rate)
             jacobi_update(nb, dt, w.base, w.rate, w.target, w.diag, w.count,
-                          self.surrounded, signed, p, b.dp, w.err, s.rest_density,
-                          self.omega)
+                          self.surrounded, signed, p, b.dp, w.err, s.rest_density, OMEGA)
             err = float(w.err.sum()) / m if m else 0.0
             if err <= tolerance and it >= least:
                 p[nb:] -= b.dp[nb:]  # converged before this sweep: it is not applied

@@ -282,7 +282,8 @@ def build(scene, asm, earlier):
 
 EFFECT = Effect(
     "pressure", passes={"eos": "eos", "pressure": "forces"}, table="physics.pressure",
-    when=lambda scene, asm: scene.physics.pressure.model == "wcsph", build=build, requires=("density",),
+    when=lambda scene, asm: scene.physics.pressure.model == "wcsph", build=build,
+    requires=("density",),
     reads=("x", "volume", "density", "rest_density", "pressure", "kind"),
     writes=("pressure", "force"), context_reads=("start", "index"),
     doc="WCSPH equation of state and pressure force, Eq. (6)")

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from .. import emitter
 from . import (artificial_viscosity_monaghan1992, body_force, density, elasticity_paper, hold,
-               integrator, neighbor_search, pressure_dfsph, particle_shifting_lind2012, pressure_av_fused,
-               pressure_wcsph, surface_tension_mueller2003, surface_tension_paper,
-               transport_velocity_adami2013, viscosity_paper)
+               integrator, neighbor_search, particle_shifting_lind2012, pressure_av_fused,
+               pressure_dfsph, pressure_wcsph, surface_tension_mueller2003,
+               surface_tension_paper, transport_velocity_adami2013, viscosity_paper)
 
 EFFECTS = (
     emitter.EFFECT,                      # emit: nozzles append their layers

@@ -415,14 +415,13 @@ def _check_dfsph(file, scene) -> None:
     pr = scene.physics.pressure
     if pr is None or pr.model != "dfsph":
         return
-    wcsph_only = {"eos": ("linear", "the equation of state is WCSPH's"),
-                  "multiphase": ("same_sound_speed", "the stiffness of each material is "
-                                                     "WCSPH's"),
-                  "interface": ("mean", "the pair pressure between two fluids is WCSPH's "
-                                        "Eq. (6) form"),
-                  "negative_pressure": ("clamp", "DFSPH's pressure is never negative")}
-    for key, (default, why) in wcsph_only.items():
-        if getattr(pr, key) != default:
+    wcsph_only = {"eos": "the equation of state is WCSPH's",
+                  "multiphase": "the stiffness of each material is WCSPH's",
+                  "interface": "the pair pressure between two fluids is WCSPH's Eq. (6) form",
+                  "negative_pressure": "DFSPH's pressure is never negative"}
+    defaults = schema.Pressure()
+    for key, why in wcsph_only.items():
+        if getattr(pr, key) != getattr(defaults, key):
             raise SceneError(file, f"physics.pressure.{key}",
                              f"{why}; model = \"dfsph\" solves for the pressure: remove the "
                              f"key or use model = \"wcsph\"")
