@@ -197,9 +197,11 @@ def run(path, threads: int, steps: int = STEPS):
         asm = assemble(scene, path)
         x_start = asm.state.x.copy()
         sim = Simulation(scene, asm)
-        names = set(sim.pass_names)
-        assert "viscosity" in names
-        assert names & {"pressure_and_artificial_viscosity", "density_solve"}
+        # the fused WCSPH pass, or DFSPH's two solves where the scene asks for them
+        pressure = ({"divergence_solve", "density_solve"}
+                    if scene.physics.pressure.model == "dfsph"
+                    else {"pressure_and_artificial_viscosity"})
+        assert set(sim.pass_names) >= pressure | {"viscosity"}
         sim.t_next_frame = scene.simulation.end_time  # no frame inside the steps
         sim.refresh_fields()
         for _ in range(steps):
